@@ -20,14 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
-from uadlib.control import (
-    LandingConfig,
-    attitude_compensation_table,
-    attitude_sweep,
-    fixed_attitude_table,
-    scenarios,
-    simulate_landing,
-)
+from uadlib.landing import LandingConfig, attitude_compensation_table, attitude_sweep, fixed_attitude_table
+from uadlib.sim import landing_scenarios, simulate_landing
 
 COLUMNS = [  # (metric key, header, reduce over seeds)
     ("landed", "landed", "sum"),
@@ -68,7 +62,7 @@ def run_seeds(name: str, n: int, config: LandingConfig | None = None) -> tuple[l
     sims, sim_time, wall = [], 0.0, 0.0
     for seed in range(n):
         t0 = time.perf_counter()
-        res = simulate_landing(replace(scenarios()[name], seed=seed), config)
+        res = simulate_landing(replace(landing_scenarios()[name], seed=seed), config)
         wall += time.perf_counter() - t0
         sim_time += res.log["t"][-1]
         sims.append(res.metrics)
@@ -88,7 +82,7 @@ def table9(seeds: int) -> None:
     print("| scenario | " + " | ".join(h for _, h, _ in COLUMNS) + " |")
     print("|---" * (len(COLUMNS) + 1) + "|")
     total_sim, total_wall = 0.0, 0.0
-    for name in scenarios():
+    for name in landing_scenarios():
         sims, sim_time, wall = run_seeds(name, seeds)
         total_sim, total_wall = total_sim + sim_time, total_wall + wall
         cells = [_cell(np.array([m[k] for m in sims]), how) for k, _, how in COLUMNS]
@@ -151,8 +145,8 @@ def plot_flight(result, path: Path, plt) -> None:
 def plot_scenarios(path: Path, plt) -> None:
     """Horizontal vehicle-to-marker distance against height above the platform, every scenario."""
     fig, ax = plt.subplots(1, 2, figsize=(11, 4))
-    for name in scenarios():
-        res = simulate_landing(scenarios()[name])
+    for name in landing_scenarios():
+        res = simulate_landing(landing_scenarios()[name])
         log = res.log
         dist = np.linalg.norm(log["position"][:, :2] - log["marker"], axis=1)
         ax[0].plot(log["t"], dist, lw=1, label=f"{name} ({res.metrics['landing_error_m']:.3f} m)")
@@ -172,7 +166,7 @@ def plot_scenarios(path: Path, plt) -> None:
 
 def plot_compensation(path: Path, plt) -> None:
     """Paper Fig. 15 layout: height, X and Y without and with attitude compensation while tilting."""
-    from uadlib.control import (
+    from uadlib.landing import (
         DownwardCamera,
         compensate_range,
         pixel_to_ground_offset,
@@ -223,8 +217,8 @@ def main() -> None:
     import matplotlib.pyplot as plt
 
     args.out.mkdir(parents=True, exist_ok=True)
-    plot_flight(simulate_landing(scenarios()["nominal"]), args.out / "landing_nominal.png", plt)
-    plot_flight(simulate_landing(scenarios()["dropouts"]), args.out / "landing_dropouts.png", plt)
+    plot_flight(simulate_landing(landing_scenarios()["nominal"]), args.out / "landing_nominal.png", plt)
+    plot_flight(simulate_landing(landing_scenarios()["dropouts"]), args.out / "landing_dropouts.png", plt)
     plot_scenarios(args.out / "landing_scenarios.png", plt)
     plot_compensation(args.out / "landing_compensation.png", plt)
     print(f"\nfigures written to {args.out}/landing_*.png")

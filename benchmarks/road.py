@@ -18,10 +18,19 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from uadlib.control.road_perception import SENSOR_PRESETS
-from uadlib.control.road_plots import plot_comparison, plot_trajectories
-from uadlib.control.road_scenarios import paper_scenario
-from uadlib.control.road_sim import run_scenario
+from uadlib.sim import (
+    SENSOR_PRESETS,
+    FrontoParallelBox,
+    camera_rays,
+    chessboard_texture,
+    look_at_board_poses,
+    paper_road_scenario,
+    plot_road_comparison,
+    plot_road_trajectories,
+    render_board_view,
+    render_rectified_pair,
+    run_road_scenario,
+)
 from uadlib.stereo import (
     ChessboardSpec,
     SGBMConfig,
@@ -33,14 +42,6 @@ from uadlib.stereo import (
     range_boxes,
     rectification_maps,
     rectify_pair,
-)
-from uadlib.stereo.synthetic import (
-    FrontoParallelBox,
-    camera_rays,
-    chessboard_texture,
-    look_at_board_poses,
-    render_board_view,
-    render_rectified_pair,
 )
 
 IMG = Path(__file__).resolve().parents[1] / "docs" / "img"
@@ -55,14 +56,14 @@ def road_part(seeds: int) -> None:
             runs = []
             for seed in range(seeds):
                 t0 = time.perf_counter()
-                res = run_scenario(paper_scenario(kmh), perception, seed=seed)
+                res = run_road_scenario(paper_road_scenario(kmh), perception, seed=seed)
                 wall = time.perf_counter() - t0
                 runs.append((res, wall))
             first[perception] = runs[0][0]
             rows.append((kmh, perception, runs))
         tag = f"{kmh:.0f}kmh"
-        plot_comparison(first, IMG / f"road_{tag}.png", f"{kmh:.0f} km/h: clean vs noisy perception (seed 0)")
-        plot_trajectories(first, IMG / f"road_{tag}_top.png", f"{kmh:.0f} km/h scenario, top view (seed 0)")
+        plot_road_comparison(first, IMG / f"road_{tag}.png", f"{kmh:.0f} km/h: clean vs noisy perception (seed 0)")
+        plot_road_trajectories(first, IMG / f"road_{tag}_top.png", f"{kmh:.0f} km/h scenario, top view (seed 0)")
     print(f"\n### Road scenarios: mean over {seeds} seeds (peak |x| / standard deviation)\n")
     print("| speed | perception | speed km/h | long. acc. m/s² | jerk m/s³ | lat. acc. m/s² | front wheel deg "
           "| steer rate deg/s | yaw rate deg/s | min clearance m | collisions | MPC ms/step |")
@@ -92,7 +93,7 @@ def noise_sweep(seeds: int) -> None:
     for kmh in (50.0, 70.0):
         for sd in levels:
             sensor = replace(SENSOR_PRESETS["noisy"], disparity_sigma=sd, pixel_sigma=15 * sd)
-            runs = [run_scenario(paper_scenario(kmh), sensor, seed=seed) for seed in range(seeds)]
+            runs = [run_road_scenario(paper_road_scenario(kmh), sensor, seed=seed) for seed in range(seeds)]
             st = [r.stats() for r in runs]
             keys = ("accel", "jerk", "lateral_accel", "steer_rate_deg", "yaw_rate_deg")
             cells = [np.mean([s[k]["std"] for s in st]) for k in keys]

@@ -1,11 +1,26 @@
-"""The deployment side must run on numpy and OpenCV alone: importing it must not import torch."""
+"""The deployment side must run on numpy, OpenCV and onnxruntime alone: importing it must not import torch.
+
+(The source-level rules, no application importing ``uadlib.sim`` among them, are in test_import_rules.py.)
+"""
 
 import subprocess
 import sys
 
 import pytest
 
-DEPLOYMENT = ["uadlib", "uadlib.mapping", "uadlib.control", "uadlib.stereo", "uadlib.data.synth"]
+DEPLOYMENT = [
+    "uadlib",
+    "uadlib.core",
+    "uadlib.core.letterbox",
+    "uadlib.core.resources",
+    "uadlib.runtime",
+    "uadlib.landing",
+    "uadlib.road",
+    "uadlib.sim",
+    "uadlib.mapping",
+    "uadlib.stereo",
+    "uadlib.data.synth",
+]
 
 
 @pytest.mark.parametrize("module", DEPLOYMENT)
@@ -18,3 +33,9 @@ def test_imports_without_torch(module):
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
+
+
+def test_mapping_imports_neither_torch_nor_scipy():
+    code = "import sys, uadlib.mapping, uadlib.stereo.pointcloud; print('torch' in sys.modules, 'scipy' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["False", "False"]

@@ -1,7 +1,7 @@
 """uadlib: UAV and road-vehicle obstacle detection and avoidance.
 
 The package root imports nothing heavy: the deployment side (``uadlib.runtime``, ``uadlib.stereo``,
-``uadlib.avoid``, ``uadlib.track``, ``uadlib.mapping``, ``uadlib.control``) must run without torch,
+``uadlib.avoid``, ``uadlib.track``, ``uadlib.mapping``, ``uadlib.landing``, ``uadlib.road``) must run without torch,
 so the torch-backed entry points below are resolved on first use.
 """
 

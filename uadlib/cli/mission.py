@@ -1,0 +1,37 @@
+"""``uad-mission``: fly the simulated radar + vision avoidance mission (Bigazzi et al. 2022, Section 3)
+in its four variants, print one summary line per run and write the comparison figure.
+
+    uad-mission --out docs/img/mapping_mission.png --seed 0
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="uad-mission", description="Simulate the radar + vision avoidance mission.")
+    parser.add_argument("--out", default="docs/img/mapping_mission.png", help="PNG to write")
+    parser.add_argument("--seed", type=int, default=0, help="random seed of the sensor noise")
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    from uadlib.sim.mission import mission_summary, mission_variants, run_mission
+    from uadlib.sim.mission_plots import plot_missions
+
+    runs = mission_variants(args.seed)
+    logs = {}
+    for label, cfg in runs.items():
+        logs[label] = run_mission(cfg)
+        print(f"{label:24s} {mission_summary(logs[label], cfg)}")
+    plot_missions(logs, runs["radar + vision"], args.out)
+    print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,90 @@
+"""The simulated worlds that exercise the applications; numpy and OpenCV only, no torch.
+
+One module per world: stereo scenes with exact ground truth for :mod:`uadlib.stereo`
+(``stereo_scenes``); the building, stereo camera and radar of the mapping mission
+(``mapping_world``) and the mission itself (``mission``, ``mission_plots``) for :mod:`uadlib.mapping`;
+the quad-rotor and wind (``quadrotor``), the moving platform with its detector and range finder
+(``landing_world``) and the closed-loop landing (``landing``) for :mod:`uadlib.landing`; the road
+scenarios (``road_scenarios``), the stereo perception stand-in (``road_perception``), the closed-loop
+road simulation (``road``), its collision geometry and statistics (``road_metrics``) and figures
+(``road_plots``) for :mod:`uadlib.road`.
+
+This package imports the applications; no application imports it.
+"""
+
+from uadlib.sim.landing import LandingResult, LandingScenario, landing_metrics, landing_scenarios, simulate_landing
+from uadlib.sim.landing_world import LandingSensorSpec, Platform, PlatformSpec, detect_platform, range_reading
+from uadlib.sim.mapping_world import BoxObstacle, MappingWorld, RadarSim, StereoCameraSim, ray_box
+from uadlib.sim.mission import MissionConfig, MissionLog, mission_summary, mission_variants, run_mission
+from uadlib.sim.mission_plots import plot_missions
+from uadlib.sim.quadrotor import Gust, PointMassQuadrotor, QuadrotorParams, WindField, force_to_attitude
+from uadlib.sim.road import RoadSimConfig, RoadSimResult, run_road_scenario
+from uadlib.sim.road_metrics import comparison_stats, rectangle_corners, separation
+from uadlib.sim.road_perception import SENSOR_PRESETS, StereoSensor, StereoSensorConfig
+from uadlib.sim.road_plots import plot_road_comparison, plot_road_trajectories
+from uadlib.sim.road_scenarios import ObstacleVehicle, RoadScenario, paper_road_scenario
+from uadlib.sim.stereo_scenes import (
+    BoardTexture,
+    FrontoParallelBox,
+    camera_rays,
+    chessboard_texture,
+    look_at_board_poses,
+    project_board,
+    random_texture,
+    render_board_view,
+    render_rectified_pair,
+    undistort_normalized,
+)
+
+__all__ = [
+    "SENSOR_PRESETS",
+    "BoardTexture",
+    "BoxObstacle",
+    "FrontoParallelBox",
+    "Gust",
+    "LandingResult",
+    "LandingScenario",
+    "LandingSensorSpec",
+    "MappingWorld",
+    "MissionConfig",
+    "MissionLog",
+    "ObstacleVehicle",
+    "Platform",
+    "PlatformSpec",
+    "PointMassQuadrotor",
+    "QuadrotorParams",
+    "RadarSim",
+    "RoadScenario",
+    "RoadSimConfig",
+    "RoadSimResult",
+    "StereoCameraSim",
+    "StereoSensor",
+    "StereoSensorConfig",
+    "WindField",
+    "camera_rays",
+    "chessboard_texture",
+    "comparison_stats",
+    "detect_platform",
+    "force_to_attitude",
+    "landing_metrics",
+    "landing_scenarios",
+    "look_at_board_poses",
+    "mission_summary",
+    "mission_variants",
+    "paper_road_scenario",
+    "plot_missions",
+    "plot_road_comparison",
+    "plot_road_trajectories",
+    "project_board",
+    "random_texture",
+    "range_reading",
+    "ray_box",
+    "rectangle_corners",
+    "render_board_view",
+    "render_rectified_pair",
+    "run_mission",
+    "run_road_scenario",
+    "separation",
+    "simulate_landing",
+    "undistort_normalized",
+]
