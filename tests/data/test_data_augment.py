@@ -10,6 +10,7 @@ import cv2
 import numpy as np
 import pytest
 
+from uadlib.core.boxes import xywhr2corners
 from uadlib.data import YOLODataset
 from uadlib.data.augment import (
     apply_affine,
@@ -19,7 +20,6 @@ from uadlib.data.augment import (
     random_affine_matrix,
     warp_image,
 )
-from uadlib.data.geometry import xywhr_to_corners
 
 NO_COLOUR = dict(hsv_h=0.0, hsv_s=0.0, hsv_v=0.0)
 TOL = 1.6  # px: bilinear edge pixels and rounding
@@ -122,7 +122,7 @@ def test_mosaic_boxes_tight_and_from_several_images(rect_dataset, mask_of):
 
 def _poly_mask(xywhr_px, shape):
     mask = np.zeros(shape, np.uint8)
-    pts = xywhr_to_corners(np.asarray(xywhr_px, np.float64)[None])[0]
+    pts = xywhr2corners(np.asarray(xywhr_px, np.float64)[None])[0]
     cv2.fillPoly(mask, [np.round((pts - 0.5) * 16).astype(np.int32)], 1, cv2.LINE_8, 4)  # centres at +0.5
     return mask.astype(bool)
 

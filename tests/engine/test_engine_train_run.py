@@ -11,21 +11,13 @@ from uadlib.data.synth import make_landing_dataset, make_uad_dataset
 from uadlib.engine import NonFiniteLossError, Trainer, resume, train
 from uadlib.engine import loop as loop_module
 from uadlib.models import load_model, read_checkpoint
-from uadlib.models.zoo import resolve_config
 
-
-def tiny_model(base: str = "yolov8.yaml") -> dict:
-    """The base config at a very small width (8-64 channels): trains in a fraction of a second per step."""
-    cfg, _ = resolve_config(base)
-    cfg["scales"] = {"t": [0.33, 0.0625, 1024]}
-    cfg["scale"] = "t"
-    return cfg
+from .conftest import tiny_model_config as tiny_model
 
 
 @pytest.fixture(scope="module")
-def data(tmp_path_factory):
-    root = tmp_path_factory.mktemp("engine_data")
-    return make_uad_dataset(root / "uad", n_train=8, n_val=4, imgsz=64, seed=0, merge_classes=True)
+def data(uad_1cls):
+    return uad_1cls
 
 
 def base_cfg(dataset, tmp_path, **kw):

@@ -6,9 +6,9 @@ import types
 import pytest
 import torch
 
+from uadlib.core.boxes import xywh2xyxy
 from uadlib.losses import OBBLoss, align_rbox_to_angle, rbox2dist
 from uadlib.ops.anchors import bbox2dist, dist2rbox, make_anchors
-from uadlib.ops.boxes import xywh2xyxy
 from uadlib.ops.obb import probiou
 
 

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 import torch
 
+from uadlib.core.boxes import xyxy2xywh
 from uadlib.metrics import DetectionMetrics, OBBMetrics, format_table
-from uadlib.ops.boxes import xyxy2xywh
 
 
 def test_reference_fixture_parity(reference):

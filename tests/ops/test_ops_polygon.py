@@ -5,7 +5,8 @@ import math
 import pytest
 import torch
 
-from uadlib.ops.boxes import box_iou, xywh2xyxy
+from uadlib.core.boxes import xywh2xyxy
+from uadlib.ops.boxes import box_iou
 from uadlib.ops.polygon import obb_intersection_area, pairwise_polygon_iou, polygon_iou
 
 

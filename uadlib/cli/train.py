@@ -29,22 +29,22 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     ns = parser.parse_args(argv)
-    from uadlib.engine.config import DEFAULTS, TrainConfigError, dump_config, parse_overrides
-
-    if ns.defaults:
-        print(dump_config(DEFAULTS), end="")
-        return 0
     recipe, items = None, list(ns.args)
     if items and "=" not in items[0]:
         recipe = items.pop(0)
     stray = [a for a in items if "=" not in a]
-    if stray:
+    if stray and not ns.defaults:
         parser.error(f"expected key=value overrides after the recipe, got {stray}")
+    # lazy: uadlib.engine imports torch and the models; --help and usage errors must not wait for them
     from uadlib.data.dataset_yaml import DatasetYAMLError
+    from uadlib.engine.config import DEFAULTS, TrainConfigError, dump_config, parse_overrides
     from uadlib.engine.guard import NonFiniteLossError
     from uadlib.engine.trainer import Trainer
     from uadlib.models.builder import ConfigError
 
+    if ns.defaults:
+        print(dump_config(DEFAULTS), end="")
+        return 0
     try:
         overrides = parse_overrides(items)
         if ns.resume:

@@ -1,4 +1,9 @@
-"""uad-val MODEL [--data DATA.yaml]: evaluate a checkpoint (.pt) or an exported detector (.onnx)."""
+"""uad-val MODEL [--data DATA.yaml] [--single-cls]: evaluate a checkpoint (.pt) or an exported detector (.onnx).
+
+A checkpoint written by uad-train is evaluated, by default, on the data it was trained on and with
+its single-class setting; --data and --single-cls / --no-single-cls override them. A dataset
+whose class count differs from the model's is refused (exit status 2) unless evaluated single-class.
+"""
 
 from __future__ import annotations
 
@@ -6,13 +11,26 @@ import argparse
 import sys
 from pathlib import Path
 
+EPILOG = """\
+defaults: a .pt checkpoint from uad-train is evaluated on its training data (the dataset YAML it
+recorded) and as single-class when it was trained with single_cls; an ONNX file or a checkpoint
+without that record uses the synthetic UAD set (4 classes). Exit status 2: unreadable model or
+data, an empty split, or class counts that differ (the message names both).
+"""
+
 
 def _parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="uad-val", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="uad-val", description=__doc__.splitlines()[0], epilog=EPILOG,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("model", help="uadlib checkpoint (.pt) or ONNX file exported by uadlib (.onnx)")
-    ap.add_argument("--data", default=None, help="dataset YAML (default: the synthetic UAD set)")
+    ap.add_argument("--data", default=None,
+                    help="dataset YAML or a name in configs/data/ (default: the checkpoint's training data, "
+                         "else the synthetic UAD set)")
+    ap.add_argument("--single-cls", action=argparse.BooleanOptionalAction, default=None,
+                    help="evaluate every class as one (default: as the checkpoint was trained; ONNX: off)")
     ap.add_argument("--split", default="val", choices=("train", "val", "test"))
-    ap.add_argument("--imgsz", type=int, default=None, help="input size (default: the ONNX file's, else 640)")
+    ap.add_argument("--imgsz", type=int, default=None,
+                    help="input size (default: the ONNX file's, else the checkpoint's training imgsz, else 640)")
     ap.add_argument("--batch", type=int, default=16)
     ap.add_argument("--conf", type=float, default=0.001, help="confidence threshold before NMS")
     ap.add_argument("--iou", type=float, default=0.7, help="NMS IoU threshold")
@@ -27,25 +45,44 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _load(model_path: str, device: str):
+    """(model, what the checkpoint records of its training: ``dataset`` and ``train_args``)."""
+    # lazy: torch (and onnxruntime for .onnx) load only after the arguments parsed, so --help is instant
     if model_path.endswith(".onnx"):
         from uadlib.engine.onnx_backend import OnnxDetector
 
-        return OnnxDetector(model_path)
-    from uadlib.models import load_model
+        return OnnxDetector(model_path), {}, {}
+    from uadlib.engine.data_setup import trained_on
+    from uadlib.models.checkpoint import model_from_checkpoint, read_checkpoint
 
-    return load_model(model_path).to(device)
+    ckpt = read_checkpoint(model_path)
+    return model_from_checkpoint(ckpt, source=model_path).to(device), trained_on(ckpt), ckpt.get("train_args")
+
+
+def _default_imgsz(model, train_args: dict | None) -> int:
+    """The ONNX file's input size, else the checkpoint's training size, else 640."""
+    fixed = getattr(model, "imgsz", None)
+    if fixed:
+        return int(fixed[0])
+    return int((train_args or {}).get("imgsz") or 640)
 
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
-    from uadlib.data import YOLODataset, build_dataloader, load_dataset_yaml
-    from uadlib.data.synth import default_dataset
+    # lazy: the torch-backed library loads after parsing (see _load)
+    from uadlib.data import YOLODataset, build_dataloader
+    from uadlib.engine.data_setup import eval_dataset
     from uadlib.engine.results import increment_path
-    from uadlib.engine.validator import validate
+    from uadlib.engine.validator import ClassCountMismatch, check_class_count, validate
 
     try:
-        model = _load(args.model, args.device)
-        data = load_dataset_yaml(args.data or default_dataset("uad"))
+        model, trained, train_args = _load(args.model, args.device)
+        data = eval_dataset(args.data, args.single_cls, trained)
+        check_class_count(model.nc, data["nc"], data["single_cls"], model_label=args.model,
+                          data_label=str(data["yaml_file"]))
+    except ClassCountMismatch as e:
+        hint = "pass --single-cls to evaluate every class as one, or a --data with the model's classes"
+        print(f"uad-val: {e} ({', '.join(data['names'])}); {hint}", file=sys.stderr)
+        return 2
     except (FileNotFoundError, ValueError, KeyError) as e:
         print(f"uad-val: {e}", file=sys.stderr)
         return 2
@@ -53,15 +90,19 @@ def main(argv: list[str] | None = None) -> int:
     if not images:
         print(f"uad-val: {data['yaml_file']}: split {args.split!r} is empty or missing", file=sys.stderr)
         return 2
-    imgsz = args.imgsz or (getattr(model, "imgsz", None) or (640,))[0]
+    imgsz = args.imgsz or _default_imgsz(model, train_args)
     task = getattr(model, "task", "detect")
-    dataset = YOLODataset(images, imgsz=imgsz, task=task, augment=False, nc=data["nc"],
-                          single_cls=bool(data.get("single_cls")), name=args.split)
+    dataset = YOLODataset(images, imgsz=imgsz, task=task, augment=False,
+                          nc=None if data["single_cls"] else data["nc"], single_cls=data["single_cls"],
+                          name=args.split)
     loader = build_dataloader(dataset, args.batch, workers=args.workers, shuffle=False)
     save_dir = increment_path(Path(args.project) / args.name)
+    single = " as one class" if data["single_cls"] else ""
+    print(f"uad-val: {args.model} on {data['yaml_file']} ({args.split}, {len(dataset)} images{single}), "
+          f"imgsz {imgsz}")
     validate(model, loader, names=data["names"], conf=args.conf, iou=args.iou, max_det=args.max_det,
              device=args.device, save_dir=save_dir, plots=not args.no_plots, save_json=args.save_json,
-             obb=task == "obb", progress=True)
+             obb=task == "obb", progress=True, single_cls=data["single_cls"])
     print(f"Results saved to {save_dir}")
     return 0
 

@@ -12,11 +12,12 @@ from __future__ import annotations
 
 import hashlib
 import os
-import tempfile
 import warnings
 from pathlib import Path
 
 import numpy as np
+
+from uadlib.core.files import atomic_write
 
 from .report import DatasetReport
 
@@ -42,21 +43,21 @@ def files_hash(im_files, label_files, task: str, nc: int | None) -> str:
 
 
 def save_cache(path: Path, key: str, records: dict[str, np.ndarray], report: DatasetReport) -> bool:
-    """Write the scan atomically; returns False (with a warning) when the folder is not writable."""
+    """Write the scan atomically; returns False (with a warning) when the folder is not writable.
+
+    No fsync: a cache lost to a power cut is an unreadable file, which :func:`load_cache` rescans.
+    """
     path = Path(path)
     try:
-        fd, tmp = tempfile.mkstemp(prefix=path.name, suffix=".tmp", dir=path.parent)
-    except OSError as err:
-        warnings.warn(f"label cache not written: {path.parent} is not writable ({err.strerror})", stacklevel=3)
-        return False
-    try:
-        with os.fdopen(fd, "wb") as fh:
+        with atomic_write(path, fsync=False) as fh:
             np.savez(fh, version=np.int64(CACHE_VERSION), hash=np.str_(key), report=np.str_(report.to_json()),
                      **records)
-        os.replace(tmp, path)
     except OSError as err:
-        warnings.warn(f"label cache not written to {path}: {err}", stacklevel=3)
-        Path(tmp).unlink(missing_ok=True)
+        if not os.access(path.parent, os.W_OK):
+            warnings.warn(f"label cache not written: {path.parent} is not writable ({err.strerror or err})",
+                          stacklevel=3)
+        else:
+            warnings.warn(f"label cache not written to {path}: {err}", stacklevel=3)
         return False
     return True
 

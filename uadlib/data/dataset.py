@@ -13,6 +13,8 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset
 
+from uadlib.core.boxes import corners2xywhr, corners2xyxy, xywh2xyxy, xywhr2corners, xyxy2corners
+
 from .augment import (
     augment_hsv,
     flip_lr,
@@ -27,7 +29,6 @@ from .augment import (
 )
 from .augment.affine import corner_area
 from .dataset_yaml import resolve_images
-from .geometry import corners_to_xywhr, corners_to_xyxy, xywh_to_xyxy, xywhr_to_corners, xyxy_to_corners
 from .labels import read_image
 from .scan import scan_dataset
 
@@ -150,9 +151,9 @@ class YOLODataset(Dataset):
         lab = self.labels[i]
         b = lab["bboxes"].astype(np.float64)
         if self.task == "detect":
-            corners = xyxy_to_corners(xywh_to_xyxy(b * [w, h, w, h]))
+            corners = xyxy2corners(xywh2xyxy(b * [w, h, w, h]))
         else:
-            corners = xywhr_to_corners(b * [w, h, w, h, 1.0])
+            corners = xywhr2corners(b * [w, h, w, h, 1.0])
         return img, lab["cls"][:, 0].copy(), corners, corner_area(self.task, corners), i
 
     # ------------------------------------------------------------------ samples
@@ -213,10 +214,10 @@ class YOLODataset(Dataset):
     def _format(self, img, cls, corners, ratio_pad, i) -> dict[str, Any]:
         h, w = img.shape[:2]
         if self.task == "detect":
-            xyxy = corners_to_xyxy(corners).clip(0, [w, h, w, h])
+            xyxy = corners2xyxy(corners).clip(0, [w, h, w, h])
             boxes = np.concatenate(((xyxy[:, :2] + xyxy[:, 2:]) / 2, xyxy[:, 2:] - xyxy[:, :2]), 1) / [w, h, w, h]
         else:
-            boxes = corners_to_xywhr(corners).astype(np.float64) / [w, h, w, h, 1.0]
+            boxes = corners2xywhr(corners).astype(np.float64) / [w, h, w, h, 1.0]
         img = np.ascontiguousarray(img[..., ::-1].transpose(2, 0, 1))  # BGR HWC -> RGB CHW
         return {
             "img": torch.from_numpy(img),

@@ -18,7 +18,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from .geometry import xywh_to_xyxy, xyxy_to_xywh
+from uadlib.core.boxes import xywh2xyxy, xyxy2xywh
 
 IMAGE_SUFFIXES = (".jpg", ".jpeg", ".png", ".bmp", ".tif", ".tiff", ".webp")
 # coordinates within this margin outside [0, 1] are clipped (detection) or kept (OBB, whose
@@ -100,7 +100,7 @@ def _parse_lines(text: str, task: str, nc: int | None, problems: list[Problem]) 
 
 def _check_detect(arr: np.ndarray, problems: list[Problem]) -> np.ndarray:
     """Range checks for (n, 5) cls xywh rows: drop far-out and degenerate boxes, clip the rest."""
-    xyxy = xywh_to_xyxy(arr[:, 1:5])
+    xyxy = xywh2xyxy(arr[:, 1:5])
     far = ((xyxy < -COORD_TOLERANCE) | (xyxy > 1 + COORD_TOLERANCE)).any(1)
     for i in np.flatnonzero(far):
         problems.append(("out_of_bounds", f"box {arr[i, 1:5].round(4).tolist()}"))
@@ -110,7 +110,7 @@ def _check_detect(arr: np.ndarray, problems: list[Problem]) -> np.ndarray:
     for i in np.flatnonzero(slightly):
         problems.append(("clipped", f"box {arr[i, 1:5].round(4).tolist()}"))
     xyxy = xyxy.clip(0, 1)
-    arr = np.concatenate((arr[:, :1], xyxy_to_xywh(xyxy)), axis=1)
+    arr = np.concatenate((arr[:, :1], xyxy2xywh(xyxy)), axis=1)
     degenerate = (arr[:, 3] <= 0) | (arr[:, 4] <= 0)
     for i in np.flatnonzero(degenerate):
         problems.append(("degenerate", f"box {arr[i, 1:5].round(4).tolist()}"))

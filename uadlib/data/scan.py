@@ -8,9 +8,10 @@ from pathlib import Path
 
 import numpy as np
 
+from uadlib.core.boxes import corners2xywhr
+
 from .cache import cache_path, files_hash, load_cache, save_cache
 from .dataset_yaml import img2label_paths
-from .geometry import corners_to_xywhr
 from .labels import read_label_file, verify_image
 from .report import DatasetReport
 
@@ -35,7 +36,7 @@ def _obb_to_xywhr(labels: np.ndarray, shapes: np.ndarray, counts: np.ndarray) ->
     hw = np.repeat(shapes, counts, axis=0).astype(np.float64)  # (N, 2) h, w per box
     wh = hw[:, ::-1]
     corners = labels[:, 1:9].reshape(-1, 4, 2) * wh[:, None, :]
-    xywhr = corners_to_xywhr(corners).astype(np.float64)
+    xywhr = corners2xywhr(corners).astype(np.float64)
     xywhr[:, [0, 2]] /= wh[:, :1]
     xywhr[:, [1, 3]] /= wh[:, 1:]
     return np.concatenate((labels[:, :1], xywhr), axis=1).astype(np.float32)

@@ -2,7 +2,9 @@
 
 A checkpoint is the plain dict of :func:`uadlib.models.checkpoint.checkpoint_dict` — ``model_yaml``,
 ``model`` (the EMA weights: what inference and validation use), ``names`` — plus ``epoch``,
-``best_fitness``, ``metrics`` (the epoch's scalar metrics), ``train_args`` (the resolved config) and
+``best_fitness``, ``metrics`` (the epoch's scalar metrics), ``train_args`` (the resolved config),
+``dataset`` (the training data as evaluated: ``yaml``, ``data``, ``single_cls``, ``nc``, ``names``;
+see :func:`uadlib.engine.data_setup.dataset_record`; ``uad-val`` defaults to it) and
 ``train_state`` with everything an exact resume needs:
 
 - ``model``: the raw (non-averaged) weights and buffers;
@@ -21,11 +23,12 @@ from __future__ import annotations
 
 import os
 import shutil
-import tempfile
+import stat
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from uadlib.core.files import atomic_write
 from uadlib.models.checkpoint import read_checkpoint
 
 # validator keys -> results.csv column names (after "metrics/")
@@ -39,18 +42,16 @@ def scalar_metrics(metrics: Mapping[str, Any]) -> dict[str, float]:
 
 
 def atomic_copy(src: str | os.PathLike, dst: str | os.PathLike) -> Path:
-    """Copy ``src`` to a temporary file beside ``dst``, then rename it over ``dst``."""
-    dst = Path(dst)
-    fd, tmp = tempfile.mkstemp(prefix=f".{dst.name}.", suffix=".tmp", dir=dst.parent)
-    os.close(fd)
-    try:
-        shutil.copyfile(src, tmp)
-        shutil.copymode(src, tmp)  # mkstemp made it owner-only
-        os.replace(tmp, dst)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return dst
+    """Copy ``src`` to a temporary file beside ``dst``, then rename it over ``dst``; ``dst`` gets ``src``'s mode."""
+    mode = stat.S_IMODE(os.stat(src).st_mode)
+    by_fd = os.chmod in os.supports_fd
+    with open(src, "rb") as fin, atomic_write(dst) as fout:
+        shutil.copyfileobj(fin, fout)
+        if by_fd:
+            os.chmod(fout.fileno(), mode)  # before the rename: dst never shows other permissions
+    if not by_fd:  # pragma: no cover - platforms without fchmod
+        os.chmod(dst, mode)
+    return Path(dst)
 
 
 def find_last(run: str | os.PathLike) -> Path:

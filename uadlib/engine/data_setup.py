@@ -1,7 +1,9 @@
-"""From the config's ``data`` key to training and validation loaders (rank-aware)."""
+"""From the config's ``data`` key to training and validation loaders (rank-aware), and the data a
+checkpoint is evaluated on."""
 
 from __future__ import annotations
 
+import difflib
 import os
 import warnings
 from collections.abc import Mapping
@@ -10,52 +12,95 @@ from typing import Any
 
 from torch.utils.data import DataLoader
 
-from uadlib.data import YOLODataset, build_dataloader, load_dataset_yaml
+from uadlib.core.resources import shipped_file, shipped_names
+from uadlib.data import YOLODataset, build_dataloader, load_dataset_yaml, synth
 from uadlib.data.augment.defaults import DEFAULT_AUG
 from uadlib.engine.distributed import DistContext, main_first
 from uadlib.engine.sampling import EpochSampler, SeededDataset
 
-DATA_CONFIG_DIR = Path(__file__).resolve().parents[2] / "configs" / "data"
+SINGLE_CLASS_NAME = "obstacle"
 
 
 def locate_data(data: str | None) -> Path | None:
-    """A dataset YAML path, or a name in ``configs/data/`` (``synth-uad.yaml``, ``uad``); None: the default set."""
+    """A dataset YAML path, or the name of a shipped dataset YAML (``configs/data/``: ``synth-uad.yaml``,
+    ``uad``), found through :mod:`importlib.resources`; None: the default set."""
     if data is None:
         return None
     path = Path(os.path.expanduser(str(data)))
     if path.is_file():
         return path
-    for candidate in (DATA_CONFIG_DIR / path.name, DATA_CONFIG_DIR / f"{path.name}.yaml"):
-        if path.parent == Path(".") and candidate.is_file():
-            return candidate
-    import difflib
-
-    known = sorted(p.name for p in DATA_CONFIG_DIR.glob("*.yaml"))
+    shipped = shipped_file("data", path.name) if path.parent == Path(".") else None
+    if shipped is not None:
+        return Path(str(shipped))
+    known = shipped_names("data")
     close = difflib.get_close_matches(path.name, known, n=3, cutoff=0.6)
     hint = f"; did you mean {', '.join(close)}?" if close else f"; configs/data has {', '.join(known) or 'nothing'}"
     raise FileNotFoundError(f"key 'data': {data!r} is neither a dataset YAML file nor a name in configs/data{hint}")
 
 
+def load_data(data: str | None) -> dict[str, Any]:
+    """The dataset YAML ``data`` names (see :func:`locate_data`), loaded; None: the default synthetic UAD set."""
+    path = locate_data(data)
+    if path is None:
+        path = synth.default_dataset("uad")  # generated on first use
+    return load_dataset_yaml(path)
+
+
+def apply_single_cls(d: dict[str, Any], single_cls: bool) -> dict[str, Any]:
+    """Set ``single_cls`` on a loaded dataset; with it, every class is one (named ``obstacle``)."""
+    if single_cls and len(d["names"]) != 1:
+        d["names"] = [SINGLE_CLASS_NAME]
+    d["single_cls"] = bool(single_cls)
+    d["nc"] = len(d["names"])
+    return d
+
+
 def resolve_dataset(cfg: Mapping[str, Any], ctx: DistContext) -> dict[str, Any]:
     """Load the dataset YAML (generating a synthetic set on rank 0 first); ``data: null`` -> synthetic UAD."""
-
-    def load() -> dict[str, Any]:
-        path = locate_data(cfg["data"])
-        if path is None:
-            from uadlib.data.synth import default_dataset
-
-            path = default_dataset("uad")
-        return load_dataset_yaml(path)
-
-    d = main_first(ctx, load)
-    single = bool(cfg["single_cls"] or d.get("single_cls", False))
-    if single and len(d["names"]) != 1:
-        d["names"] = ["obstacle"]
-    d["single_cls"] = single
-    d["nc"] = len(d["names"])
+    d = main_first(ctx, lambda: load_data(cfg["data"]))
+    apply_single_cls(d, bool(cfg["single_cls"] or d.get("single_cls", False)))
     if d.get("train") is None:
         raise ValueError(f"{d['yaml_file']}: no 'train' split to train on")
     return d
+
+
+def dataset_record(d: Mapping[str, Any], data: str | None) -> dict[str, Any]:
+    """What a checkpoint keeps of its training data (key ``dataset``): enough to evaluate it on the same.
+
+    ``yaml``: the resolved dataset YAML; ``data``: the config's ``data`` value as given (a name in
+    configs/data/, a path, or None for the synthetic default), the fallback where ``yaml`` is gone;
+    ``single_cls``; ``nc`` and ``names``: the classes the model was trained on.
+    """
+    return {"yaml": str(d["yaml_file"]), "data": data, "single_cls": bool(d["single_cls"]), "nc": int(d["nc"]),
+            "names": list(d["names"])}
+
+
+def trained_on(ckpt: Mapping[str, Any]) -> dict[str, Any]:
+    """A checkpoint's ``dataset`` record; for checkpoints written before it existed, what its
+    ``train_args`` say (``data`` and ``single_cls`` as configured); {} without either."""
+    rec = ckpt.get("dataset")
+    if isinstance(rec, Mapping):
+        return dict(rec)
+    args = ckpt.get("train_args")
+    if isinstance(args, Mapping) and "data" in args:
+        return {"data": args.get("data"), "single_cls": bool(args.get("single_cls", False))}
+    return {}
+
+
+def eval_dataset(data: str | None = None, single_cls: bool | None = None,
+                 trained: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """The dataset to evaluate a model on: explicit ``data`` / ``single_cls`` first, else what the
+    model was trained on (``trained``: a checkpoint's ``dataset`` record), else the synthetic UAD set
+    with every class kept.
+    """
+    trained = trained or {}
+    if data is None and trained:
+        recorded = trained.get("yaml")
+        data = recorded if recorded and Path(recorded).is_file() else trained.get("data")
+    d = load_data(data)
+    if single_cls is None:
+        single_cls = bool(trained.get("single_cls", False) or d.get("single_cls", False))
+    return apply_single_cls(d, single_cls)
 
 
 def augmentation(cfg: Mapping[str, Any]) -> dict[str, float]:

@@ -1,5 +1,8 @@
 """One training epoch: warm-up, forward/backward, accumulation, the guarded optimizer step, EMA.
 
+The loop is given what it works on (:class:`LoopParts`) and how (:class:`LoopSettings`); it knows
+nothing of the trainer, so it can be driven on its own (tests, notebooks, other trainers).
+
 Host-device synchronisation is kept to what a step needs: losses are accumulated as tensors on
 the device and read (``.tolist()``) once per ``log_interval`` batches for the progress bar and
 once at the end of the epoch; the one per-step sync is the non-finite guard's decision whether to
@@ -8,56 +11,115 @@ apply the optimizer step (the AMP grad scaler makes the same sync anyway).
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterable, Mapping
 from contextlib import nullcontext
-from typing import TYPE_CHECKING
+from dataclasses import dataclass, field, fields
+from typing import Any
 
 import torch
+from torch import nn
+from tqdm import tqdm
 
-from uadlib.engine.distributed import any_rank
+from uadlib.engine.distributed import DistContext, any_rank
+from uadlib.engine.ema import ModelEMA
+from uadlib.engine.guard import NonFiniteGuard
 from uadlib.engine.optim import accumulation_steps, apply_warmup, set_epoch_lr, warmup_iterations
 
-if TYPE_CHECKING:
-    from uadlib.engine.trainer import Trainer
+
+@dataclass(frozen=True)
+class LoopSettings:
+    """The config keys an epoch reads (see docs/training.md for their meaning)."""
+
+    epochs: int
+    batch: int
+    nbs: int
+    momentum: float
+    warmup_epochs: float
+    warmup_bias_lr: float
+    warmup_momentum: float
+    clip_grad: float
+    close_mosaic: int = 0
+    log_interval: int = 10
+    progress: bool = False
+    verbose: bool = False
+
+    @classmethod
+    def from_config(cls, cfg: Mapping[str, Any]) -> LoopSettings:
+        """The settings of a resolved training config (extra keys are ignored)."""
+        return cls(**{f.name: cfg[f.name] for f in fields(cls)})
+
+
+@dataclass
+class LoopParts:
+    """What an epoch works on.
+
+    Attributes:
+        model: the model whose parameters are optimised (and averaged into ``ema``).
+        train_model: what the batches go through: ``model`` itself or its DDP wrapper.
+        criterion: ``criterion(outputs, targets) -> (loss_sum, loss_items)``.
+        optimizer: its learning rates are set per epoch by ``lr_factor(epoch)`` (and by warm-up).
+        loader: batches of ``YOLODataset.collate_fn`` (``img``, ``batch_idx``, ``cls``, ``bboxes``).
+        loss_names: one name per loss item (``box_loss`` ...), for the progress bar.
+        guard: counts skipped non-finite steps and aborts when they persist.
+        ctx: this process's rank, world size and device.
+        ema, scaler: the weight average and the AMP grad scaler, when used.
+        sampler: ``set_epoch(epoch)`` is called on it before each epoch, when given.
+        dataset: ``close_mosaic()`` is called on it for the last ``close_mosaic`` epochs, when given.
+    """
+
+    model: nn.Module
+    train_model: nn.Module
+    criterion: Callable[[list[torch.Tensor], dict], tuple[torch.Tensor, torch.Tensor]]
+    optimizer: torch.optim.Optimizer
+    loader: Iterable[dict]
+    lr_factor: Callable[[float], float]
+    loss_names: tuple[str, ...]
+    guard: NonFiniteGuard
+    ctx: DistContext = field(default_factory=DistContext)
+    ema: ModelEMA | None = None
+    scaler: torch.amp.GradScaler | None = None
+    sampler: Any = None
+    dataset: Any = None
 
 
 class EpochLoop:
-    """Runs epochs for a set-up :class:`~uadlib.engine.trainer.Trainer` (shares its state)."""
+    """Runs training epochs over :class:`LoopParts` with :class:`LoopSettings`."""
 
-    def __init__(self, trainer: Trainer):
-        self.t = trainer
-        self.params = [p for p in trainer.model.parameters() if p.requires_grad]
-        self.amp = trainer.scaler is not None
+    def __init__(self, parts: LoopParts, settings: LoopSettings):
+        self.p, self.s = parts, settings
+        self.params = [p for p in parts.model.parameters() if p.requires_grad]
+        self.amp = parts.scaler is not None
 
     def _close_mosaic(self, epoch: int) -> None:
-        t = self.t
-        n = t.cfg["close_mosaic"]
-        if n and epoch >= t.cfg["epochs"] - n and t.train_set.mosaic_enabled:
-            t.train_set.close_mosaic()
-            if t.main and t.cfg["verbose"]:
-                print(f"epoch {epoch + 1}: mosaic and mixup off for the last {t.cfg['epochs'] - epoch} epochs")
+        p, s = self.p, self.s
+        n = s.close_mosaic
+        if n and epoch >= s.epochs - n and p.dataset is not None and p.dataset.mosaic_enabled:
+            p.dataset.close_mosaic()
+            if p.ctx.main and s.verbose:
+                print(f"epoch {epoch + 1}: mosaic and mixup off for the last {s.epochs - epoch} epochs")
 
     def run(self, epoch: int) -> list[float]:
         """Train one epoch; returns the mean of each loss item over the finite batches."""
-        t, cfg = self.t, self.t.cfg
-        t.train_model.train()
-        t.sampler.set_epoch(epoch)
+        p, s = self.p, self.s
+        p.train_model.train()
+        if p.sampler is not None:
+            p.sampler.set_epoch(epoch)
         self._close_mosaic(epoch)
-        factor = t.lf(epoch)
-        set_epoch_lr(t.optimizer, factor)
-        nb = len(t.train_loader)
-        nw = warmup_iterations(cfg["warmup_epochs"], nb)
-        dev = t.device
-        total = torch.zeros(len(t.loss_names), device=dev)
+        factor = p.lr_factor(epoch)
+        set_epoch_lr(p.optimizer, factor)
+        nb = len(p.loader)
+        nw = warmup_iterations(s.warmup_epochs, nb)
+        dev = p.ctx.device
+        total = torch.zeros(len(p.loss_names), device=dev)
         n_good = torch.zeros((), device=dev)
         window_bad = torch.zeros((), dtype=torch.bool, device=dev)
         pending = 0
         bar = self._bar(epoch, nb)
-        for i, batch in enumerate(bar if bar is not None else t.train_loader):
+        for i, batch in enumerate(bar if bar is not None else p.loader):
             ni = i + nb * epoch
-            accumulate = accumulation_steps(ni, nw, cfg["nbs"], cfg["batch"])
+            accumulate = accumulation_steps(ni, nw, s.nbs, s.batch)
             if ni < nw:
-                apply_warmup(t.optimizer, ni, nw, factor, cfg["warmup_bias_lr"], cfg["warmup_momentum"],
-                             cfg["momentum"])
+                apply_warmup(p.optimizer, ni, nw, factor, s.warmup_bias_lr, s.warmup_momentum, s.momentum)
             step_now = pending + 1 >= accumulate or i == nb - 1
             loss, items = self._forward_backward(batch, sync=step_now)
             finite = torch.isfinite(loss)
@@ -69,60 +131,56 @@ class EpochLoop:
                 self._step(window_bad, epoch, i)
                 window_bad = torch.zeros_like(window_bad)
                 pending = 0
-            if bar is not None and ((i + 1) % cfg["log_interval"] == 0 or i == nb - 1):
+            if bar is not None and ((i + 1) % s.log_interval == 0 or i == nb - 1):
                 means = (total / n_good.clamp(min=1)).tolist()
-                shown = {n.removesuffix("_loss"): f"{v:.3f}" for n, v in zip(t.loss_names, means)}
+                shown = {n.removesuffix("_loss"): f"{v:.3f}" for n, v in zip(p.loss_names, means)}
                 bar.set_postfix(shown, refresh=False)
         if bar is not None:
             bar.close()
         return (total / n_good.clamp(min=1)).tolist()
 
-    def _bar(self, epoch: int, nb: int):
-        t = self.t
-        if not (t.main and t.cfg["progress"]):
+    def _bar(self, epoch: int, nb: int) -> tqdm | None:
+        if not (self.p.ctx.main and self.s.progress):
             return None
-        from tqdm import tqdm
-
-        return tqdm(t.train_loader, total=nb, desc=f"epoch {epoch + 1}/{t.cfg['epochs']}", dynamic_ncols=True,
+        return tqdm(self.p.loader, total=nb, desc=f"epoch {epoch + 1}/{self.s.epochs}", dynamic_ncols=True,
                     leave=False)
 
     def _forward_backward(self, batch: dict, sync: bool) -> tuple[torch.Tensor, torch.Tensor]:
-        t = self.t
-        dev = t.device
+        p = self.p
+        dev = p.ctx.device
         imgs = batch["img"].to(dev, non_blocking=True).float() / 255
         targets = {k: batch[k].to(dev, non_blocking=True) for k in ("batch_idx", "cls", "bboxes")}
-        no_sync = t.ctx.distributed and not sync
-        with t.train_model.no_sync() if no_sync else nullcontext():
+        no_sync = p.ctx.distributed and not sync
+        with p.train_model.no_sync() if no_sync else nullcontext():
             with torch.autocast(device_type="cuda", dtype=torch.float16, enabled=self.amp):
-                out = t.train_model(imgs)
+                out = p.train_model(imgs)
             # the objective runs in float32: its assigner and DFL softmax are precision-sensitive
             out = [o.float() for o in out]
-            loss_sum, items = t.criterion(out, targets)
-            loss = loss_sum.sum() * t.ctx.world_size  # DDP averages gradients; scale back to the global sum
-            (t.scaler.scale(loss) if self.amp else loss).backward()
+            loss_sum, items = p.criterion(out, targets)
+            loss = loss_sum.sum() * p.ctx.world_size  # DDP averages gradients; scale back to the global sum
+            (p.scaler.scale(loss) if self.amp else loss).backward()
         return loss.detach(), items.detach()
 
     def _step(self, window_bad: torch.Tensor, epoch: int, i: int) -> None:
         """The optimizer step, unless a loss of the window (or the gradient norm) was not finite."""
-        t = self.t
+        p = self.p
         if self.amp:
-            t.scaler.unscale_(t.optimizer)
-        max_norm = t.cfg["clip_grad"] if t.cfg["clip_grad"] > 0 else float("inf")
+            p.scaler.unscale_(p.optimizer)
+        max_norm = self.s.clip_grad if self.s.clip_grad > 0 else float("inf")
         norm = torch.nn.utils.clip_grad_norm_(self.params, max_norm)
         bad = window_bad if self.amp else window_bad | ~torch.isfinite(norm)  # AMP: the scaler handles overflow
-        if bool(any_rank(t.ctx, bad)):  # the step's one host sync
-            t.optimizer.zero_grad(set_to_none=True)
+        if bool(any_rank(p.ctx, bad)):  # the step's one host sync
+            p.optimizer.zero_grad(set_to_none=True)
             if self.amp:
-                t.scaler.update()
-            t.guard.bad(epoch, i)
+                p.scaler.update()
+            p.guard.bad(epoch, i)
             return
-        t.guard.good()
+        p.guard.good()
         if self.amp:
-            t.scaler.step(t.optimizer)
-            t.scaler.update()
+            p.scaler.step(p.optimizer)
+            p.scaler.update()
         else:
-            t.optimizer.step()
-        t.optimizer.zero_grad(set_to_none=True)
-        if t.ema is not None:
-            t.ema.update(t.model)
-
+            p.optimizer.step()
+        p.optimizer.zero_grad(set_to_none=True)
+        if p.ema is not None:
+            p.ema.update(p.model)

@@ -93,7 +93,7 @@ def plot_results(csv_path: str | os.PathLike, out: str | os.PathLike | None = No
     Uses matplotlib's object API with the Agg canvas, so it never touches pyplot's global state
     (safe in notebooks and worker threads).
     """
-    try:
+    try:  # lazy: matplotlib is optional (extra [plots]) and slow to import
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
     except ImportError:

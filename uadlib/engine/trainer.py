@@ -8,26 +8,35 @@ linear or cosine decay, gradient accumulation to a nominal batch, EMA, AMP on CU
 from __future__ import annotations
 
 import time
+import warnings
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import torch
+import torch.distributed as dist
 from torch import nn
 
 from uadlib.engine import checkpoints as ck
 from uadlib.engine.config import RESUME_OVERRIDABLE, TrainConfigError, dump_config, resolve_config
 from uadlib.engine.criterion import build_criterion
-from uadlib.engine.data_setup import build_train_loader, build_val_loader, resolve_dataset, worker_count
+from uadlib.engine.data_setup import (
+    build_train_loader,
+    build_val_loader,
+    dataset_record,
+    resolve_dataset,
+    worker_count,
+)
 from uadlib.engine.distributed import barrier, broadcast, cleanup, setup_distributed
 from uadlib.engine.ema import ModelEMA, unwrap
 from uadlib.engine.guard import NonFiniteGuard
-from uadlib.engine.loop import EpochLoop
+from uadlib.engine.loop import EpochLoop, LoopParts, LoopSettings
 from uadlib.engine.optim import build_optimizer, lr_factor
 from uadlib.engine.results import ResultsCSV, increment_path, plot_results
 from uadlib.engine.state import all_finite, deterministic_mode, rng_state, seed_everything, set_rng_state
-from uadlib.models import build_model
-from uadlib.models.checkpoint import atomic_save, checkpoint_dict, read_checkpoint
+from uadlib.engine.validator import validate
+from uadlib.models import build_model, load_model
+from uadlib.models.checkpoint import atomic_save, checkpoint_dict, read_state_dict
 
 
 class Trainer:
@@ -149,7 +158,7 @@ class Trainer:
                 self.setup()
                 self._restore_rng()
                 self._log_start()
-                loop = EpochLoop(self)
+                loop = self.epoch_loop()
                 for epoch in range(self.start_epoch, self.cfg["epochs"]):
                     t0 = time.perf_counter()
                     losses = loop.run(epoch)
@@ -160,6 +169,14 @@ class Trainer:
                 if self.ctx is not None:
                     cleanup(self.ctx)
         return self.run_dir
+
+    def epoch_loop(self) -> EpochLoop:
+        """The epoch loop over the parts built by :meth:`setup` (as they are now: tests swap some)."""
+        parts = LoopParts(model=self.model, train_model=self.train_model, criterion=self.criterion,
+                          optimizer=self.optimizer, loader=self.train_loader, lr_factor=self.lf,
+                          loss_names=self.loss_names, guard=self.guard, ctx=self.ctx, ema=self.ema,
+                          scaler=self.scaler, sampler=self.sampler, dataset=self.train_set)
+        return EpochLoop(parts, LoopSettings.from_config(self.cfg))
 
     def _restore_rng(self) -> None:
         if self._resume is None:
@@ -201,8 +218,6 @@ class Trainer:
     def _validate(self) -> dict:
         if self.val_loader is None:
             return {}
-        from uadlib.engine.validator import validate
-
         model = self.ema.module if self.ema is not None else unwrap(self.model)
         return validate(model, self.val_loader, names=self.data["names"], conf=self.cfg["conf"],
                         iou=self.cfg["iou"], max_det=self.cfg["max_det"], device=self.device, verbose=False)
@@ -210,8 +225,6 @@ class Trainer:
     def _train_state(self, epoch: int) -> dict | None:
         rng = [rng_state()]
         if self.ctx.distributed:
-            import torch.distributed as dist
-
             rng = [None] * self.ctx.world_size
             dist.all_gather_object(rng, rng_state())
         if not self.main:
@@ -230,14 +243,13 @@ class Trainer:
     def _save(self, epoch: int, metrics: dict, improved: bool, state: dict) -> None:
         final = self.ema.module if self.ema is not None else self.model
         if not (all_finite(final.state_dict()) and all_finite(state["model"])):
-            import warnings
-
             warnings.warn(f"epoch {epoch + 1}: the weights are not finite; not saving them (last.pt keeps the "
                           "previous epoch)", RuntimeWarning, stacklevel=2)
             return
         final.names = list(self.data["names"])
         ckpt = checkpoint_dict(final, epoch=epoch, best_fitness=self.best_fitness, metrics=ck.scalar_metrics(metrics),
-                               train_args=dict(self.cfg), train_state=state)
+                               train_args=dict(self.cfg), dataset=dataset_record(self.data, self.cfg["data"]),
+                               train_state=state)
         last = atomic_save(ckpt, self.wdir / "last.pt")
         if improved:
             ck.atomic_copy(last, self.wdir / "best.pt")
@@ -272,9 +284,6 @@ class Trainer:
             plot_results(self.run_dir / "results.csv")
         best = self.wdir / "best.pt"
         if self.val_loader is not None and best.is_file() and (self.cfg["plots"] or self.cfg["verbose"]):
-            from uadlib.engine.validator import validate
-            from uadlib.models import load_model
-
             model = load_model(best).to(self.device)
             if self.cfg["verbose"]:
                 print(f"validating {best} (epoch {self.best_epoch + 1}):")
@@ -284,22 +293,12 @@ class Trainer:
 
 
 def load_pretrained(model: nn.Module, path: str | Path, verbose: bool = True) -> int:
-    """Load the tensors of a checkpoint or state dict whose names and shapes match ``model``; returns the count."""
-    path = Path(path)
-    try:
-        obj = read_checkpoint(path)["model"]
-    except ValueError:  # not a uadlib checkpoint: a state dict, bare or nested, of other YOLOv8 code
-        obj = torch.load(path, map_location="cpu", weights_only=True)
-        for key in ("model", "state_dict", "ema"):
-            if isinstance(obj, Mapping) and isinstance(obj.get(key), Mapping):
-                obj = obj[key]
-                break
-    prefixes = ("module.", "_orig_mod.")  # DDP and torch.compile wrappers
-    state = {}
-    for k, v in (obj.items() if isinstance(obj, Mapping) else ()):
-        for p in prefixes:
-            k = k.removeprefix(p)
-        state[k] = v
+    """Load the tensors of a checkpoint or state dict whose names and shapes match ``model``; returns the count.
+
+    ``path`` is a uadlib checkpoint or a state dict of other YOLOv8 code, bare, nested or with
+    wrapper prefixes (:func:`uadlib.models.checkpoint.read_state_dict`).
+    """
+    state = read_state_dict(path)
     own = model.state_dict()
     matched = {k: v for k, v in state.items() if k in own and isinstance(v, torch.Tensor) and v.shape == own[k].shape}
     if not matched:

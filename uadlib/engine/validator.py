@@ -15,10 +15,35 @@ from pathlib import Path
 import numpy as np
 import torch
 from torch import nn
+from tqdm import tqdm
 
 from uadlib.metrics import DetectionMetrics, OBBMetrics
 from uadlib.metrics.report import format_table
 from uadlib.ops.nms import non_max_suppression, non_max_suppression_obb
+
+
+class ClassCountMismatch(ValueError):
+    """The data's class count differs from the model's (and the evaluation is not single-class)."""
+
+    def __init__(self, model_nc: int, data_nc: int, model_label: str = "the model", data_label: str = "the data"):
+        self.model_nc, self.data_nc = int(model_nc), int(data_nc)
+        super().__init__(f"{model_label} predicts {_classes(model_nc)} but {data_label} has {_classes(data_nc)}")
+
+
+def _classes(n: int) -> str:
+    return f"{n} class" if n == 1 else f"{n} classes"
+
+
+def check_class_count(model_nc: int, data_nc: int, single_cls: bool = False, model_label: str = "the model",
+                      data_label: str = "the data") -> None:
+    """Raise :class:`ClassCountMismatch` unless the data's classes are the model's.
+
+    A single-class evaluation fits any model: its predictions count as one class, like the data's
+    ground truth. Anything else would compare class ids that mean different things, or drop ground
+    truth whose id the model cannot predict.
+    """
+    if not single_cls and int(model_nc) != int(data_nc):
+        raise ClassCountMismatch(model_nc, data_nc, model_label, data_label)
 
 
 def fitness(results: dict) -> float:
@@ -98,8 +123,13 @@ def validate(
     verbose: bool = True,
     obb: bool | None = None,
     progress: bool = False,
+    single_cls: bool = False,
 ) -> dict:
     """Evaluate ``model`` on every batch of ``dataloader`` (batches of ``YOLODataset.collate_fn``).
+
+    ``names`` are the data's class names; their count must be the model's (else
+    :class:`ClassCountMismatch`) unless ``single_cls``: then every prediction and every ground-truth
+    box counts as class 0 (NMS runs across classes).
 
     Returns the metrics of :meth:`DetectionMetrics.compute` plus ``fitness``, ``speed`` (ms per image
     for pre-processing, inference and NMS) and ``table`` (the per-class text table). With
@@ -111,10 +141,16 @@ def validate(
         device = next(model.parameters()).device if is_torch else torch.device("cpu")
     device = torch.device(device)
     rotated = _is_obb(model) if obb is None else obb
-    names = list(names) if names is not None else list(getattr(model, "names", []) or [])
-    nc = getattr(model, "nc", None) or len(names)
-    if not nc:
+    model_names = list(getattr(model, "names", []) or [])
+    model_nc = getattr(model, "nc", None) or (len(names) if names is not None else len(model_names))
+    if not model_nc:
         raise ValueError("validate: the class count is unknown; pass names=")
+    nc = 1 if single_cls else model_nc
+    if names is not None:
+        check_class_count(model_nc, len(names), single_cls)
+        names = list(names)
+    else:
+        names = model_names
     names = names if len(names) == nc else [str(i) for i in range(nc)]
     metrics = (OBBMetrics if rotated else DetectionMetrics)(nc, names)
     nms = non_max_suppression_obb if rotated else non_max_suppression
@@ -123,11 +159,7 @@ def validate(
         model.eval()
     half = is_torch and next(model.parameters()).dtype == torch.float16
     timer, n_images, records = _Timer(), 0, []
-    batches = dataloader
-    if progress:
-        from tqdm import tqdm
-
-        batches = tqdm(dataloader, desc="val", leave=False)
+    batches = tqdm(dataloader, desc="val", leave=False) if progress else dataloader
     try:
         for batch in batches:
             t = time.perf_counter()
@@ -139,17 +171,21 @@ def validate(
             out = out[0] if isinstance(out, list | tuple) else out
             _sync(device)
             t = timer.add("inference", t)
-            dets = nms(out.float(), conf_thres=conf, iou_thres=iou, max_det=max_det, multi_label=True)
+            dets = nms(out.float(), conf_thres=conf, iou_thres=iou, max_det=max_det, multi_label=True,
+                       agnostic=single_cls)
             _sync(device)
             timer.add("nms", t)
             h, w = img.shape[2:]
             batch_idx = batch["batch_idx"].to(device)
+            width = 5 if rotated else 4
             for i, det in enumerate(dets):
                 sel = batch_idx == i
                 gt = _gt_pixels(batch["bboxes"].to(device)[sel], h, w, rotated)
                 gt_cls = batch["cls"].to(device)[sel].view(-1)
+                if single_cls:  # one class on both sides, whatever the model and the loader hold
+                    det[:, width + 1] = 0
+                    gt_cls = torch.zeros_like(gt_cls)
                 rp = batch["ratio_pad"][i]
-                width = 5 if rotated else 4
                 pred_boxes = _unletterbox(det[:, :width], rp, rotated)
                 metrics.update(pred_boxes, det[:, width], det[:, width + 1], _unletterbox(gt, rp, rotated), gt_cls)
                 if save_json:

@@ -14,7 +14,7 @@ from typing import Any
 
 import torch
 
-from uadlib.ops.boxes import xywh2xyxy
+from uadlib.core.boxes import xywh2xyxy
 
 
 def resolve_hyp(defaults: Mapping[str, Any], overrides: Mapping[str, Any], owner: str) -> dict[str, Any]:

@@ -25,6 +25,7 @@ import torch
 from uadlib.metrics.ap import AP_METHODS, ap_per_class, sort_detections
 from uadlib.metrics.confusion import ConfusionMatrix
 from uadlib.metrics.matching import MATCHING_METHODS, match_detections
+from uadlib.metrics.plots import plot_confusion_matrix, plot_metric_curve, plot_pr_curve
 from uadlib.ops.boxes import box_iou
 from uadlib.ops.obb import pairwise_probiou
 from uadlib.ops.polygon import pairwise_polygon_iou
@@ -241,8 +242,6 @@ class DetectionMetrics:
 
     def plot(self, save_dir: str | Path, results: dict | None = None) -> list[Path]:
         """Write PR_curve.png, F1/P/R_curve.png and confusion_matrix(_normalized).png; return paths."""
-        from uadlib.metrics.plots import plot_confusion_matrix, plot_metric_curve, plot_pr_curve
-
         r = self.compute() if results is None else results
         d = Path(save_dir)
         paths = [plot_pr_curve(r["curves"], r["per_class_ap50"], d / "PR_curve.png", self.names)]

@@ -9,17 +9,17 @@ trainer adds (``epoch``, ``optimizer``, ``train_args`` ...). It loads with
 from __future__ import annotations
 
 import os
-import tempfile
 from collections.abc import Mapping
 from pathlib import Path
 
 import torch
 from torch import nn
 
+from uadlib.core.files import atomic_write
 from uadlib.models.detection import DetectionModel
 
-_WRAPPER_KEYS = ("model", "state_dict", "ema")
-_PREFIXES = ("module.", "_orig_mod.")
+WRAPPER_KEYS = ("model", "state_dict", "ema")  # where other training code nests its state dict
+WRAPPER_PREFIXES = ("module.", "_orig_mod.")  # DDP and torch.compile wrappers
 
 
 class StateDictMismatch(KeyError):
@@ -41,46 +41,46 @@ class StateDictMismatch(KeyError):
         return self.args[0]
 
 
-def _default_file_mode() -> int:
-    umask = os.umask(0)
-    os.umask(umask)
-    return 0o666 & ~umask
-
-
 def atomic_save(obj, path: str | os.PathLike) -> Path:
     """torch.save to a temporary file in the same folder, then rename over ``path``.
 
-    The file gets the permissions a plain ``open`` would give it (mkstemp's are owner-only).
+    The file gets the permissions a plain ``open`` would give it (see :func:`uadlib.core.files.atomic_write`).
     """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.chmod(tmp, _default_file_mode())
-    try:
-        with os.fdopen(fd, "wb") as f:
-            torch.save(obj, f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    with atomic_write(path) as f:
+        torch.save(obj, f)
+    return Path(path)
 
 
-def _unwrap(state: Mapping) -> dict[str, torch.Tensor]:
-    """Accept a bare state dict, one nested under a common key, or one with DDP/compile prefixes."""
-    for key in _WRAPPER_KEYS:
+def unwrap_state_dict(state: Mapping) -> dict:
+    """A state dict from a bare one, one nested under a common key, or one with DDP/compile prefixes.
+
+    The first of :data:`WRAPPER_KEYS` whose value is a non-empty mapping of tensors is taken as the
+    state dict; :data:`WRAPPER_PREFIXES` are stripped from every name.
+    """
+    for key in WRAPPER_KEYS:
         inner = state.get(key) if isinstance(state, Mapping) else None
         if isinstance(inner, Mapping) and inner and all(isinstance(v, torch.Tensor) for v in inner.values()):
             state = inner
             break
     out = {}
     for k, v in state.items():
-        for p in _PREFIXES:
+        for p in WRAPPER_PREFIXES:
             k = k.removeprefix(p)
         out[k] = v
     return out
+
+
+def read_state_dict(path: str | os.PathLike) -> dict:
+    """The weights in ``path``: a uadlib checkpoint's ``model``, or a state dict of other YOLOv8 code
+    (bare or nested, see :func:`unwrap_state_dict`), loaded with ``weights_only=True``."""
+    path = Path(path)
+    try:
+        obj = read_checkpoint(path)["model"]
+    except ValueError:  # not a uadlib checkpoint
+        obj = torch.load(path, map_location="cpu", weights_only=True)
+    if not isinstance(obj, Mapping):
+        raise ValueError(f"{path}: holds a {type(obj).__name__}, not a state dict")
+    return unwrap_state_dict(obj)
 
 
 def import_state_dict(model: nn.Module, state: Mapping, strict: bool = True) -> nn.Module:
@@ -91,7 +91,7 @@ def import_state_dict(model: nn.Module, state: Mapping, strict: bool = True) -> 
     """
     if not isinstance(state, Mapping):
         raise TypeError(f"expected a state dict (mapping of names to tensors), got {type(state).__name__}")
-    state = _unwrap(state)
+    state = unwrap_state_dict(state)
     own = model.state_dict()
     missing = [k for k in own if k not in state]
     unexpected = [k for k in state if k not in own]
@@ -131,12 +131,17 @@ def read_checkpoint(path: str | os.PathLike) -> dict:
     return ckpt
 
 
-def load_model(path: str | os.PathLike, weights: str = "model") -> DetectionModel:
-    """Rebuild the model stored in a uadlib checkpoint (``weights`` picks 'model' or 'ema')."""
-    ckpt = read_checkpoint(path)
+def model_from_checkpoint(ckpt: Mapping, weights: str = "model", source: str | os.PathLike = "checkpoint"
+                          ) -> DetectionModel:
+    """Rebuild the model of a checkpoint dict read by :func:`read_checkpoint` (``weights``: 'model' or 'ema')."""
     if weights not in ckpt or not isinstance(ckpt[weights], Mapping):
-        raise KeyError(f"{path}: checkpoint has no {weights!r} weights")
+        raise KeyError(f"{source}: checkpoint has no {weights!r} weights")
     model = DetectionModel(ckpt["model_yaml"])
     import_state_dict(model, ckpt[weights])
     model.names = list(ckpt.get("names") or model.names)
     return model.eval()
+
+
+def load_model(path: str | os.PathLike, weights: str = "model") -> DetectionModel:
+    """Rebuild the model stored in a uadlib checkpoint (``weights`` picks 'model' or 'ema')."""
+    return model_from_checkpoint(read_checkpoint(path), weights, source=path)

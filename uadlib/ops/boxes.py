@@ -1,33 +1,11 @@
-"""Axis-aligned box conversions and pairwise IoU (torch tensors or numpy arrays for conversions)."""
+"""Axis-aligned box areas and pairwise IoU (torch).
+
+The conversions (``xywh2xyxy``, ``xyxy2xywh`` for tensors and arrays) live in :mod:`uadlib.core.boxes`.
+"""
 
 from __future__ import annotations
 
 import torch
-
-
-def _copy(x):
-    return x.clone() if isinstance(x, torch.Tensor) else x.copy()
-
-
-def xywh2xyxy(x):
-    """(..., 4) centre-size boxes -> corner boxes. Works on tensors and arrays."""
-    y = _copy(x)
-    half_w, half_h = x[..., 2] / 2, x[..., 3] / 2
-    y[..., 0] = x[..., 0] - half_w
-    y[..., 1] = x[..., 1] - half_h
-    y[..., 2] = x[..., 0] + half_w
-    y[..., 3] = x[..., 1] + half_h
-    return y
-
-
-def xyxy2xywh(x):
-    """(..., 4) corner boxes -> centre-size boxes. Works on tensors and arrays."""
-    y = _copy(x)
-    y[..., 0] = (x[..., 0] + x[..., 2]) / 2
-    y[..., 1] = (x[..., 1] + x[..., 3]) / 2
-    y[..., 2] = x[..., 2] - x[..., 0]
-    y[..., 3] = x[..., 3] - x[..., 1]
-    return y
 
 
 def box_area(boxes: torch.Tensor) -> torch.Tensor:

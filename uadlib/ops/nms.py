@@ -22,7 +22,8 @@ from collections.abc import Callable, Sequence
 
 import torch
 
-from uadlib.ops.boxes import box_iou, xywh2xyxy
+from uadlib.core.boxes import xywh2xyxy
+from uadlib.ops.boxes import box_iou
 from uadlib.ops.obb import pairwise_probiou
 from uadlib.ops.polygon import pairwise_polygon_iou
 

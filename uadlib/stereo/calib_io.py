@@ -17,13 +17,13 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import yaml
 
+from uadlib.core.files import atomic_write
 from uadlib.stereo.calibration import StereoCalibration
 
 FORMAT_NAME = "uadlib-stereo-calibration"
@@ -83,16 +83,8 @@ def save_calibration(calib: StereoCalibration, path: str | os.PathLike) -> Path:
     else:
         # Flow style for the innermost lists writes one matrix row per line.
         text = yaml.safe_dump(data, sort_keys=False, default_flow_style=None)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with atomic_write(path, "w", encoding="utf-8") as fh:
+        fh.write(text)
     return path
 
 

@@ -2,7 +2,7 @@
 
 Boxes travel as corners ``(n, 4, 2)`` so one transform serves both tasks; afterwards detection
 boxes become the axis-aligned hull of the moved corners, clipped to the image, and oriented boxes
-stay parallelograms until the final minimum-area refit (:mod:`uadlib.data.geometry`).
+stay parallelograms until the final minimum-area refit (:func:`uadlib.core.boxes.corners2xywhr`).
 """
 
 from __future__ import annotations
@@ -12,7 +12,9 @@ import math
 import cv2
 import numpy as np
 
-from ..geometry import clipped_bounds, corners_to_xyxy, polygon_area, visible_fraction, xyxy_to_corners
+from uadlib.core.boxes import corners2xyxy, polygon_area, xyxy2corners
+
+from ..geometry import clipped_bounds, visible_fraction
 from .defaults import MAX_ASPECT, MIN_AREA_RATIO, MIN_BOX_SIDE, MIN_OBB_VISIBLE
 from .letterbox import PAD_VALUE
 
@@ -78,7 +80,7 @@ def crop_boxes(task: str, corners: np.ndarray, area0: np.ndarray, region: tuple[
         w, h = xyxy[:, 2] - xyxy[:, 0], xyxy[:, 3] - xyxy[:, 1]
         aspect = np.maximum(w / (h + 1e-9), h / (w + 1e-9))
         keep = nonempty & (w > MIN_BOX_SIDE) & (h > MIN_BOX_SIDE) & (w * h > MIN_AREA_RATIO * area0)
-        return keep & (aspect < MAX_ASPECT), xyxy_to_corners(xyxy)
+        return keep & (aspect < MAX_ASPECT), xyxy2corners(xyxy)
     shifted = corners - np.array([x1, y1], dtype=np.float32)
     vis = visible_fraction(shifted, x2 - x1, y2 - y1)
     side_w = np.linalg.norm(corners[:, 1] - corners[:, 0], axis=1)
@@ -121,6 +123,6 @@ def random_affine(
 def corner_area(task: str, corners: np.ndarray) -> np.ndarray:
     """Reference area of each box: hull area (detection) or polygon area (OBB)."""
     if task == "detect":
-        xyxy = corners_to_xyxy(corners)
+        xyxy = corners2xyxy(corners)
         return ((xyxy[:, 2] - xyxy[:, 0]) * (xyxy[:, 3] - xyxy[:, 1])).astype(np.float32)
     return polygon_area(corners).astype(np.float32)

@@ -14,7 +14,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from ..geometry import xywhr_to_corners
+from uadlib.core.boxes import xywhr2corners
+
 from .common import Painter, finish, motion_blur, random_colour, scaled
 from .landing_parts import clutter, draw_board, draw_vehicle, ground, place, road
 
@@ -62,7 +63,7 @@ def _place_vehicle(rng, h, w, m, length, width, road_info, placed):
             cx, cy, heading = rng.uniform(0, w), rng.uniform(0, h), rng.uniform(0, 2 * np.pi)
         if not (half_diag <= cx <= w - half_diag and half_diag <= cy <= h - half_diag):
             continue
-        corners = xywhr_to_corners(np.array([[cx, cy, (length + 0.6) * m, (width + 0.6) * m, heading]]))[0]
+        corners = xywhr2corners(np.array([[cx, cy, (length + 0.6) * m, (width + 0.6) * m, heading]]))[0]
         if not _overlaps(corners, placed):
             placed.append(corners)
             return cx, cy, heading
@@ -180,5 +181,5 @@ def landing_scene(
     if not boxes:
         return img, np.zeros((0, 9), np.float32)
     arr = np.array(boxes, np.float64)
-    corners = xywhr_to_corners(arr[:, 1:]).astype(np.float64) / np.array([w, h])
+    corners = xywhr2corners(arr[:, 1:]).astype(np.float64) / np.array([w, h])
     return img, np.concatenate((arr[:, :1], corners.reshape(-1, 8)), 1).astype(np.float32)
