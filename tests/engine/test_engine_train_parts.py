@@ -8,6 +8,7 @@ import pytest
 import torch
 from torch import nn
 
+from uadlib.core.files import increment_path
 from uadlib.engine.ema import ModelEMA
 from uadlib.engine.guard import NonFiniteGuard, NonFiniteLossError
 from uadlib.engine.optim import (
@@ -18,7 +19,7 @@ from uadlib.engine.optim import (
     param_groups,
     warmup_iterations,
 )
-from uadlib.engine.results import ResultsCSV, increment_path
+from uadlib.engine.results import ResultsCSV
 from uadlib.engine.sampling import EpochSampler, SeededDataset
 from uadlib.engine.state import all_finite, rng_state, set_rng_state
 from uadlib.models import atomic_save

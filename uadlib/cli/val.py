@@ -69,9 +69,9 @@ def _default_imgsz(model, train_args: dict | None) -> int:
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     # lazy: the torch-backed library loads after parsing (see _load)
+    from uadlib.core.files import increment_path
     from uadlib.data import YOLODataset, build_dataloader
     from uadlib.engine.data_setup import eval_dataset
-    from uadlib.engine.results import increment_path
     from uadlib.engine.validator import ClassCountMismatch, check_class_count, validate
 
     try:

@@ -7,6 +7,9 @@ the box conversions and atomic writes only; :mod:`uadlib.core.letterbox` (OpenCV
 """
 
 from uadlib.core.boxes import corners2xywhr, corners2xyxy, xywh2xyxy, xywhr2corners, xyxy2corners, xyxy2xywh
-from uadlib.core.files import atomic_write
+from uadlib.core.files import atomic_write, increment_path
 
-__all__ = ["atomic_write", "corners2xywhr", "corners2xyxy", "xywh2xyxy", "xywhr2corners", "xyxy2corners", "xyxy2xywh"]
+__all__ = [
+    "atomic_write", "corners2xywhr", "corners2xyxy", "increment_path", "xywh2xyxy", "xywhr2corners", "xyxy2corners",
+    "xyxy2xywh",
+]

@@ -1,4 +1,4 @@
-"""Atomic file writes: a reader never sees half a file, a killed writer never leaves one."""
+"""Atomic file writes (a reader never sees half a file, a killed writer never leaves one) and run folders."""
 
 from __future__ import annotations
 
@@ -22,6 +22,27 @@ def _plain_file_mode() -> int:
 def temp_name_pattern(path: str | os.PathLike) -> str:
     """The glob that matches the temporary files :func:`atomic_write` makes for ``path``."""
     return f".{Path(path).name}.*{TEMP_SUFFIX}"
+
+
+def increment_path(path: str | os.PathLike, exist_ok: bool = False) -> Path:
+    """Create and return ``path``, or ``path2``, ``path3`` ... when it already exists (``exp``, ``exp2``).
+
+    Creation is atomic (``mkdir`` without ``exist_ok``), so two runs started at once never share a
+    folder. With ``exist_ok`` the folder is reused.
+    """
+    path = Path(path)
+    if exist_ok:
+        path.mkdir(parents=True, exist_ok=True)
+        return path
+    path.parent.mkdir(parents=True, exist_ok=True)
+    candidate, n = path, 2
+    while True:
+        try:
+            candidate.mkdir()
+            return candidate
+        except FileExistsError:
+            candidate = path.with_name(f"{path.name}{n}")
+            n += 1
 
 
 @contextmanager

@@ -4,11 +4,12 @@
 ``uad-train`` (``uadlib.cli.train``) is the command line. ``validate`` evaluates a model on a loader.
 """
 
+from uadlib.core.files import increment_path
 from uadlib.engine.config import DEFAULTS, TrainConfigError, parse_overrides, resolve_config
 from uadlib.engine.ema import ModelEMA
 from uadlib.engine.guard import NonFiniteGuard, NonFiniteLossError
 from uadlib.engine.optim import build_optimizer, lr_factor, param_groups
-from uadlib.engine.results import increment_path, plot_results
+from uadlib.engine.results import plot_results
 from uadlib.engine.sampling import EpochSampler, SeededDataset
 from uadlib.engine.trainer import Trainer, load_pretrained, resume, train
 from uadlib.engine.validator import validate

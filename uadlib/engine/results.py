@@ -9,27 +9,6 @@ from collections.abc import Mapping
 from pathlib import Path
 
 
-def increment_path(path: str | os.PathLike, exist_ok: bool = False) -> Path:
-    """Create and return ``path``, or ``path2``, ``path3`` ... when it already exists (``exp``, ``exp2``).
-
-    Creation is atomic (``mkdir`` without ``exist_ok``), so two runs started at once never share a
-    folder. With ``exist_ok`` the folder is reused.
-    """
-    path = Path(path)
-    if exist_ok:
-        path.mkdir(parents=True, exist_ok=True)
-        return path
-    path.parent.mkdir(parents=True, exist_ok=True)
-    candidate, n = path, 2
-    while True:
-        try:
-            candidate.mkdir()
-            return candidate
-        except FileExistsError:
-            candidate = path.with_name(f"{path.name}{n}")
-            n += 1
-
-
 class ResultsCSV:
     """``results.csv``: one row per epoch, columns fixed by the first row.
 

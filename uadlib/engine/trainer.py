@@ -17,6 +17,7 @@ import torch
 import torch.distributed as dist
 from torch import nn
 
+from uadlib.core.files import increment_path
 from uadlib.engine import checkpoints as ck
 from uadlib.engine.config import RESUME_OVERRIDABLE, TrainConfigError, dump_config, resolve_config
 from uadlib.engine.criterion import build_criterion
@@ -32,7 +33,7 @@ from uadlib.engine.ema import ModelEMA, unwrap
 from uadlib.engine.guard import NonFiniteGuard
 from uadlib.engine.loop import EpochLoop, LoopParts, LoopSettings
 from uadlib.engine.optim import build_optimizer, lr_factor
-from uadlib.engine.results import ResultsCSV, increment_path, plot_results
+from uadlib.engine.results import ResultsCSV, plot_results
 from uadlib.engine.state import all_finite, deterministic_mode, rng_state, seed_everything, set_rng_state
 from uadlib.engine.validator import validate
 from uadlib.models import build_model, load_model

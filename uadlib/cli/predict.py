@@ -1,0 +1,143 @@
+"""uad-predict SOURCE --model X.onnx|X.pt: detect objects in images, folders, glob patterns or videos.
+
+An ``.onnx`` model runs through onnxruntime with no torch import (``uadlib.runtime``); a ``.pt``
+checkpoint runs through torch (``uadlib.models.predictor``). Both give the same outputs: drawn
+images/videos, YOLO-format labels and optionally predictions.json, in runs/predict/NAME.
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import sys
+from pathlib import Path
+
+PROG = "uad-predict"
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that reports a bad command line in one line (exit status 2), without the usage block."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: {message} (see --help)\n")
+
+
+def _unit(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number in [0, 1], got {text!r}") from None
+    if not 0 <= value <= 1:
+        raise argparse.ArgumentTypeError(f"expected a number in [0, 1], got {text}")
+    return value
+
+
+def _positive(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text}")
+    return value
+
+
+def _classes(text: str) -> list[int]:
+    parts = [p for p in re.split(r"[,\s]+", text) if p]
+    if not parts or not all(p.isdigit() for p in parts):
+        raise argparse.ArgumentTypeError(f"expected class ids like 0 2 or 0,2, got {text!r}")
+    return [int(p) for p in parts]
+
+
+def _parser() -> argparse.ArgumentParser:
+    ap = _Parser(prog=PROG, description=__doc__.splitlines()[0])
+    ap.add_argument("source", help="an image, a folder of images/videos, a glob pattern ('imgs/*.jpg') or a video")
+    ap.add_argument("--model", required=True, help="ONNX file exported by uadlib (.onnx) or uadlib checkpoint (.pt)")
+    ap.add_argument("--conf", type=_unit, default=0.25, help="confidence threshold (default 0.25)")
+    ap.add_argument("--iou", type=_unit, default=0.7, help="NMS IoU threshold (default 0.7)")
+    ap.add_argument("--imgsz", type=_positive, default=None,
+                    help=".pt: square input size (default: the training size); .onnx: must equal the exported size")
+    ap.add_argument("--device", default="cpu", help="cpu, cuda or cuda:N (default cpu)")
+    ap.add_argument("--threads", type=_positive, default=None, help="intra-op threads (default: the runtime's)")
+    ap.add_argument("--batch", type=_positive, default=8, help="images per model call for dynamic-batch models")
+    ap.add_argument("--max-det", type=_positive, default=300, help="detections kept per image (default 300)")
+    ap.add_argument("--classes", type=_classes, nargs="+", default=None, metavar="ID", help="keep only these class ids")
+    ap.add_argument("--agnostic", action="store_true", help="class-agnostic NMS")
+    ap.add_argument("--save-txt", action=argparse.BooleanOptionalAction, default=True,
+                    help="write YOLO-format labels/NAME.txt (default on)")
+    ap.add_argument("--save-conf", action="store_true", help="append the confidence to each label line")
+    ap.add_argument("--save-json", action="store_true", help="write predictions.json")
+    ap.add_argument("--no-draw", action="store_true", help="do not write annotated images and videos")
+    ap.add_argument("--project", default="runs/predict", help="folder of run directories (default runs/predict)")
+    ap.add_argument("--name", default="exp", help="run name; exp, exp2, ... (default exp)")
+    ap.add_argument("--exist-ok", action="store_true", help="reuse project/name instead of incrementing")
+    ap.add_argument("--quiet", action="store_true", help="no progress bar")
+    return ap
+
+
+def _onnx_providers(device: str):
+    if device == "cpu":
+        return None
+    m = re.fullmatch(r"cuda(?::(\d+))?", device)
+    if not m:
+        from uadlib.runtime import RuntimeInputError
+
+        raise RuntimeInputError(f"--device {device!r}: expected cpu, cuda or cuda:N")
+    return [("CUDAExecutionProvider", {"device_id": int(m.group(1) or 0)}), "CPUExecutionProvider"]
+
+
+def build_detector(args):
+    """The detector ``args.model`` names: onnxruntime for .onnx, torch for .pt."""
+    from uadlib.runtime import RuntimeInputError
+
+    model = Path(args.model)
+    classes = None if args.classes is None else [c for group in args.classes for c in group]
+    common = dict(conf=args.conf, iou=args.iou, threads=args.threads, imgsz=args.imgsz, classes=classes,
+                  agnostic=args.agnostic, max_det=args.max_det, batch=args.batch)
+    if model.suffix.lower() == ".onnx":
+        from uadlib.runtime import Detector
+
+        return Detector(model, providers=_onnx_providers(args.device), **common)
+    if model.suffix.lower() == ".pt":
+        if not model.is_file():
+            raise RuntimeInputError(f"{model}: no such model file")
+        from uadlib.models.predictor import TorchDetector
+
+        return TorchDetector(model, device=args.device, **common)
+    raise RuntimeInputError(f"--model {model}: expected a .onnx file or a .pt checkpoint")
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    from uadlib.core.files import increment_path
+    from uadlib.runtime import RuntimeInputError
+    from uadlib.runtime.predict import predict_source
+    from uadlib.runtime.sources import resolve_source
+
+    def warn(message: str) -> None:
+        from tqdm import tqdm
+
+        tqdm.write(f"{PROG}: warning: {message}", file=sys.stderr)
+
+    try:
+        resolve_source(args.source)  # a bad source fails before the model loads
+        detector = build_detector(args)
+        save_dir = increment_path(Path(args.project) / args.name, exist_ok=args.exist_ok)
+        summary = predict_source(detector, args.source, save_dir, save_txt=args.save_txt, save_conf=args.save_conf,
+                                 save_json=args.save_json, draw=not args.no_draw, progress=not args.quiet, warn=warn)
+    except RuntimeInputError as e:
+        print(f"{PROG}: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted", file=sys.stderr)
+        return 130
+    print(summary)
+    if summary.frames == 0:
+        print(f"{PROG}: none of the {len(summary.skipped)} images could be read", file=sys.stderr)
+        return 2
+    print(f"Results saved to {save_dir}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
