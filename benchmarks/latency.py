@@ -27,7 +27,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from uadlib import build_model
-from uadlib.models.zoo import CONFIG_DIR
+from uadlib.models.zoo import zoo_files
 from uadlib.nn.dcn import DeformConv2d, ModulatedDeformConv2d
 
 DEFAULT_NC = {"obb": 5}
@@ -64,7 +64,7 @@ SCALED = {"yolov8.yaml": None, "yolov8-p2.yaml": "yolov8n-p2.yaml", "yolov8-obb.
 
 
 def zoo_models(names: list[str] | None, floor: bool = False) -> dict[str, nn.Module]:
-    files = names or [SCALED.get(p.name, p.name) for p in sorted(CONFIG_DIR.glob("*.yaml"))]
+    files = names or [SCALED.get(name, name) for name in zoo_files()]
     files = [BASELINE] + [f for f in files if f and f != BASELINE]
     models = {}
     for f in files:

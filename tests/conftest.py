@@ -18,25 +18,31 @@ def pytest_collection_modifyitems(config, items):
 
 
 def _reference_dir() -> Path | None:
-    """Where the reference fixtures live: $UADLIB_REFERENCE_DIR, or shared/reference beside the checkout."""
-    candidates = [os.environ.get("UADLIB_REFERENCE_DIR"), Path(__file__).resolve().parents[2] / "shared" / "reference",
-                  "/work/shared/reference"]
-    for c in candidates:
-        if c and (Path(c) / "yolov8n_nc4.pt").exists():
-            return Path(c)
-    return None
+    """Where the reference fixtures live: ``$UADLIB_REFERENCE_DIR``, else ``shared/reference`` beside the checkout."""
+    explicit = os.environ.get("UADLIB_REFERENCE_DIR")
+    root = Path(explicit) if explicit else Path(__file__).resolve().parents[2] / "shared" / "reference"
+    return root if root.is_dir() else None
 
 
 @pytest.fixture(scope="session")
 def reference():
-    """Load a reference fixture by file name (skips the test where the fixtures are not present)."""
+    """Load a reference fixture by file name.
+
+    A missing fixture skips the test on a developer's machine, and fails it where
+    ``UADLIB_REQUIRE_REFERENCE=1`` (``.ci/run`` sets it), so CI can never pass by skipping the parity tests.
+    """
     import torch
 
     root = _reference_dir()
+    required = os.environ.get("UADLIB_REQUIRE_REFERENCE") == "1"
 
     def load(name: str):
         if root is None or not (root / name).exists():
-            pytest.skip(f"reference fixture {name} not found (set UADLIB_REFERENCE_DIR)")
+            where = root or "shared/reference beside the checkout"
+            msg = f"reference fixture {name} not found in {where} (set UADLIB_REFERENCE_DIR)"
+            if required:
+                pytest.fail(msg + "; UADLIB_REQUIRE_REFERENCE=1 makes that a failure", pytrace=False)
+            pytest.skip(msg)
         return torch.load(root / name, weights_only=True)
 
     return load

@@ -6,7 +6,7 @@ import pytest
 import yaml
 
 from uadlib import build_model
-from uadlib.models.zoo import CONFIG_DIR, locate
+from uadlib.models.zoo import locate, zoo_files
 from uadlib.profile import count_flops_all, count_flops_conv_modules, count_params
 
 GOLDEN = yaml.safe_load((Path(__file__).parent / "golden_counts.yaml").read_text())
@@ -14,9 +14,8 @@ CASES = [(name, row) for name, rows in GOLDEN.items() for row in rows]
 
 
 def test_every_zoo_config_is_in_the_golden_table():
-    covered = {locate(name)[0].resolve() for name in GOLDEN}
-    files = {p.resolve() for p in CONFIG_DIR.glob("*.yaml")}
-    assert files - covered == set()
+    covered = {locate(name)[0].name for name in GOLDEN}
+    assert set(zoo_files()) - covered == set()
 
 
 @pytest.mark.parametrize(("name", "row"), CASES, ids=[f"{n}-nc{r['nc']}" for n, r in CASES])

@@ -6,6 +6,17 @@ import torch
 from uadlib import build_model
 from uadlib.models import StateDictMismatch, import_state_dict
 
+# The raw maps agree to 1e-4 on every CPU measured. A decoded box side is a stride (up to 32) times an
+# expectation over the DFL bins, so that agreement becomes a few 1e-4 px after decoding (4-5 float32
+# steps at 480 px); boxes are held to 1e-3 px, class scores (in [0, 1]) to 1e-5.
+BOX_TOL_PX, SCORE_TOL = 1e-3, 1e-5
+
+
+def _assert_decoded_close(out, want):
+    assert (out[:, :4] - want[:, :4]).abs().max() <= BOX_TOL_PX
+    assert (out[:, 4:] - want[:, 4:]).abs().max() <= SCORE_TOL
+
+
 FIXTURES = [("yolov8n_nc4.pt", "yolov8n.yaml"), ("yolov8n-obb_nc2.pt", "yolov8n-obb.yaml")]
 
 
@@ -24,7 +35,7 @@ def test_eval_output_matches_reference(loaded):
     with torch.no_grad():
         out = model(data["input"])
     assert out.shape == data["eval_out"].shape
-    assert (out - data["eval_out"]).abs().max() <= 1e-4
+    _assert_decoded_close(out, data["eval_out"])
 
 
 def test_train_output_matches_reference(loaded):
@@ -45,7 +56,7 @@ def test_import_state_dict_accepts_wrapped_and_prefixed_dicts(reference):
     import_state_dict(model, wrapped)
     model.eval()
     with torch.no_grad():
-        assert (model(data["input"]) - data["eval_out"]).abs().max() <= 1e-4
+        _assert_decoded_close(model(data["input"]), data["eval_out"])
 
 
 def test_import_state_dict_lists_missing_unexpected_and_mismatched_keys(reference):

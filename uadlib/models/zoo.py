@@ -2,38 +2,45 @@
 
 ``"yolov8n.yaml"`` means ``yolov8.yaml`` at scale ``n``; ``"yolov8n-obb.yaml"`` means
 ``yolov8-obb.yaml`` at scale ``n``. A file of exactly the given name wins over that rule.
+The zoo's files ship inside the package (``configs/models`` in the source tree), found through
+:mod:`uadlib.core.resources`.
 """
 
 from __future__ import annotations
 
 import copy
 import re
+from importlib.resources.abc import Traversable
 from pathlib import Path
 
 import yaml
 
+from uadlib.core.resources import shipped_dir, shipped_names
 from uadlib.models.builder import ConfigError
 
-CONFIG_DIR = Path(__file__).resolve().parents[2] / "configs" / "models"
 _SCALED = re.compile(r"^(?P<base>.*?\d+)(?P<scale>[nslmx])(?P<rest>(-.*)?)\.ya?ml$")
+
+
+def zoo_files() -> list[str]:
+    """File names of the zoo's base configs (``yolov8.yaml``, ``uad-yolov8-v4.yaml`` ...)."""
+    return shipped_names("models")
 
 
 def zoo_names() -> list[str]:
     """Config names that resolve to a zoo file (base files and their scale variants)."""
     names = []
-    for path in sorted(CONFIG_DIR.glob("*.yaml")):
-        cfg = _read(path)
-        names.append(path.name)
-        m = re.match(r"^(.*?\d+)(-.*)?\.yaml$", path.name)
+    for name in zoo_files():
+        cfg = _read(shipped_dir("models") / name)
+        names.append(name)
+        m = re.match(r"^(.*?\d+)(-.*)?\.yaml$", name)
         if m and cfg.get("scales") and not cfg.get("scale"):
             names.extend(f"{m.group(1)}{s}{m.group(2) or ''}.yaml" for s in cfg["scales"])
     return names
 
 
-def _read(path: Path) -> dict:
+def _read(path: Path | Traversable) -> dict:
     try:
-        with open(path, encoding="utf-8") as f:
-            cfg = yaml.safe_load(f)
+        cfg = yaml.safe_load(path.read_text(encoding="utf-8"))
     except yaml.YAMLError as e:
         raise ConfigError(f"{path}: invalid YAML: {e}") from None
     except OSError as e:
@@ -43,17 +50,17 @@ def _read(path: Path) -> dict:
     return cfg
 
 
-def locate(name: str | Path) -> tuple[Path, str | None]:
+def locate(name: str | Path) -> tuple[Path | Traversable, str | None]:
     """The YAML file a path or zoo name refers to, and the scale its name selects (if any)."""
     path = Path(name)
     if path.suffix in (".yaml", ".yml") and path.is_file():
         return path, _scale_from_name(path.name, _read(path))
     if path.parent == Path("."):
-        exact = CONFIG_DIR / path.name
+        exact = shipped_dir("models") / path.name
         if exact.is_file():
             return exact, _scale_from_name(path.name, _read(exact))
         m = _SCALED.match(path.name)
-        base = CONFIG_DIR / f"{m['base']}{m['rest']}.yaml" if m else None
+        base = shipped_dir("models") / f"{m['base']}{m['rest']}.yaml" if m else None
         if base is not None and base.is_file():
             if m["scale"] not in (_read(base).get("scales") or {}):
                 raise ConfigError(f"{base.name}: has no scale {m['scale']!r} (requested as {str(name)!r})")

@@ -1,0 +1,5 @@
+"""Training recipes and ablation definitions, installed as ``uadlib.recipes``.
+
+This file only makes the folder an importable data package so that the recipes ship in the wheel
+and resolve by name through :mod:`importlib.resources` (see :mod:`uadlib.core.resources`).
+"""

@@ -1,0 +1,109 @@
+"""The import rules of docs/architecture.md, checked on the source of every module under uadlib/.
+
+Every ``import`` counts, lazy ones inside functions too: a rule that holds only at module level would let
+a deployment module pull in torch the first time a code path runs.
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+PACKAGE = Path(__file__).resolve().parents[1] / "uadlib"
+
+FLOOR = {"core"}
+# the deployment side: numpy, OpenCV and onnxruntime only
+APPLICATIONS = {"runtime", "stereo", "avoid", "track", "mapping", "landing", "road"}
+DEPLOYMENT = APPLICATIONS | {"sim"}
+TORCH_FREE = FLOOR | DEPLOYMENT
+
+
+def _modules() -> list[tuple[str, Path]]:
+    out = []
+    for path in sorted(PACKAGE.rglob("*.py")):
+        rel = path.relative_to(PACKAGE.parent).with_suffix("")
+        parts = rel.parts[:-1] if rel.name == "__init__" else rel.parts
+        out.append((".".join(parts), path))
+    return out
+
+
+def _imports(module: str, path: Path) -> set[str]:
+    """Absolute names of every module that ``module`` imports (relative imports resolved)."""
+    is_pkg = path.name == "__init__.py"
+    names = set()
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"), filename=str(path))):
+        if isinstance(node, ast.Import):
+            names.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = module.split(".")
+                base = base[: len(base) - node.level + (1 if is_pkg else 0)]
+                target = ".".join(base + ([node.module] if node.module else []))
+            else:
+                target = node.module or ""
+            names.add(target)
+            names.update(f"{target}.{alias.name}" for alias in node.names)
+    return names
+
+
+def _package_of(name: str) -> str | None:
+    """``uadlib.stereo.disparity`` -> ``stereo``; ``uadlib`` itself and non-uadlib names -> None."""
+    parts = name.split(".")
+    return parts[1] if parts[0] == "uadlib" and len(parts) > 1 else None
+
+
+MODULES = _modules()
+GRAPH = {mod: _imports(mod, path) for mod, path in MODULES}
+
+
+def _violations(sources: set[str], allowed) -> list[str]:
+    bad = []
+    for mod, names in GRAPH.items():
+        if _package_of(mod) not in sources:
+            continue
+        own = _package_of(mod)
+        for name in sorted(names):
+            target = _package_of(name)
+            if target is not None and target != own and not allowed(own, target):
+                bad.append(f"{mod} imports {name}")
+    return bad
+
+
+def test_the_rules_see_every_package():
+    packages = {_package_of(m) for m, _ in MODULES} - {None}
+    assert {"core", "stereo", "mapping", "engine", "models"} <= packages
+
+
+def test_the_floor_imports_no_other_uadlib_package():
+    assert _violations(FLOOR, lambda own, target: False) == []
+
+
+def test_the_deployment_side_imports_only_the_floor_and_itself():
+    assert _violations(DEPLOYMENT, lambda own, target: target in FLOOR | DEPLOYMENT) == []
+
+
+def test_no_application_imports_the_simulation_package():
+    assert _violations(APPLICATIONS | FLOOR, lambda own, target: target != "sim") == []
+
+
+def test_only_entry_points_import_cli():
+    everything = {_package_of(m) for m, _ in MODULES} - {None, "cli"}
+    assert _violations(everything, lambda own, target: target != "cli") == []
+
+
+@pytest.mark.parametrize("banned", ["torch", "torchvision"])
+def test_torch_free_packages_never_import_torch(banned):
+    bad = [f"{mod} imports {name}" for mod, names in GRAPH.items() if _package_of(mod) in TORCH_FREE
+           for name in names if name == banned or name.startswith(f"{banned}.")]
+    assert bad == []
+
+
+def test_the_rule_checker_resolves_relative_imports(tmp_path):
+    pkg = tmp_path / "uadlib" / "road"
+    pkg.mkdir(parents=True)
+    (pkg / "__init__.py").write_text("from .planner import x\nfrom ..sim import world\n")
+    (pkg / "planner.py").write_text("from . import qp\nfrom ..core.boxes import xywh2xyxy\n")
+    assert _imports("uadlib.road", pkg / "__init__.py") >= {"uadlib.road.planner", "uadlib.sim.world"}
+    assert _imports("uadlib.road.planner", pkg / "planner.py") >= {"uadlib.road.qp", "uadlib.core.boxes"}
