@@ -7,6 +7,8 @@ so the torch-backed entry points below are resolved on first use.
 
 from __future__ import annotations
 
+import importlib
+
 __version__ = "0.1.0"
 
 _LAZY = {
@@ -17,8 +19,6 @@ _LAZY = {
 
 def __getattr__(name: str):
     if name in _LAZY:
-        import importlib
-
         return getattr(importlib.import_module(_LAZY[name]), name)
     raise AttributeError(f"module 'uadlib' has no attribute {name!r}")
 

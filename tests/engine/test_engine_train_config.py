@@ -5,7 +5,14 @@ from pathlib import Path
 import pytest
 import yaml
 
-from uadlib.engine.config import DEFAULTS, TrainConfigError, dump_config, parse_overrides, resolve_config
+from uadlib.engine.config import (
+    DEFAULTS,
+    TrainConfigError,
+    dump_config,
+    parse_overrides,
+    read_config_file,
+    resolve_config,
+)
 from uadlib.engine.criterion import build_criterion, loss_class
 from uadlib.losses import AnchorLoss, DetectionLoss, OBBLoss, v5_scaled_gains
 from uadlib.models import build_model
@@ -95,3 +102,18 @@ def test_the_loss_follows_the_head():
     assert crit8.hyp["box"] == 5.0 and crit8.hyp["dfl"] == DetectionLoss.DEFAULTS["dfl"]
     with pytest.raises(ValueError, match=r"\['obj'\] do not apply to DetectionLoss"):
         build_criterion(v8, resolve_config(None, {"obj": 1.0}))
+
+
+def test_shipped_recipes_resolve_by_name_from_any_folder(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # no recipes/ folder here: the name resolves to the installed recipe
+    by_name, bare = read_config_file("quickstart.yaml"), read_config_file("quickstart")
+    assert by_name == bare and by_name["name"] == "quickstart" and by_name["single_cls"] is True
+    (tmp_path / "quickstart.yaml").write_text("epochs: 7\n")
+    assert read_config_file("quickstart.yaml") == {"epochs": 7}  # a local file wins over the shipped one
+
+
+def test_unknown_recipe_name_suggests_the_shipped_ones(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(TrainConfigError, match=r"quikstart.yaml is neither a file nor a shipped recipe; did you mean "
+                                                r"quickstart.yaml\?"):
+        read_config_file("quikstart.yaml")

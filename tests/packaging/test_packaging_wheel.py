@@ -114,6 +114,16 @@ def test_installed_wheel_runs_uad_info_and_a_one_epoch_training(wheel_env):
     assert "681,185" in out  # the V4 count at nc=1, as the zoo's golden table pins it
     _run([str(bin_ / "uad-synth"), "uad", str(work / "tiny"), "--n-train", "4", "--n-val", "2", "--imgsz", "64"],
          cwd=work, env=env)
-    _run([str(bin_ / "uad-train"), "model=yolov8n.yaml", f"data={work / 'tiny' / 'data.yaml'}", "epochs=1",
-          "imgsz=64", "batch=2", "workers=0", "name=wheel", "plots=false"], cwd=work, env=env)
+    # the shipped recipe resolves by name (no recipes/ folder here); the overrides keep the run tiny
+    _run([str(bin_ / "uad-train"), "quickstart.yaml", "model=yolov8n.yaml", f"data={work / 'tiny' / 'data.yaml'}",
+          "epochs=1", "imgsz=64", "batch=2", "nbs=2", "workers=0", "name=wheel", "plots=false"], cwd=work, env=env)
+    args = (work / "runs" / "train" / "wheel" / "args.yaml").read_text()
+    assert "single_cls: true" in args  # taken from the shipped quickstart recipe
     assert (work / "runs" / "train" / "wheel" / "weights" / "last.pt").is_file()
+
+
+def test_installed_wheel_resolves_shipped_dataset_configs(wheel_env):
+    script = ("from uadlib.engine.data_setup import locate_data\n"
+              "print(locate_data('synth-uad.yaml').read_text().count('names'))")
+    out = _run([str(wheel_env["python"]), "-c", script], cwd=wheel_env["work"], env=wheel_env["env"])
+    assert out.strip() == "1"

@@ -50,8 +50,9 @@ def save_cache(path: Path, key: str, records: dict[str, np.ndarray], report: Dat
     path = Path(path)
     try:
         with atomic_write(path, fsync=False) as fh:
+            # allow_pickle is savez's default, spelled out so that no key of **records can be taken for it
             np.savez(fh, version=np.int64(CACHE_VERSION), hash=np.str_(key), report=np.str_(report.to_json()),
-                     **records)
+                     allow_pickle=True, **records)
     except OSError as err:
         if not os.access(path.parent, os.W_OK):
             warnings.warn(f"label cache not written: {path.parent} is not writable ({err.strerror or err})",

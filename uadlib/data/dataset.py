@@ -61,6 +61,11 @@ class YOLODataset(Dataset):
         (:class:`~uadlib.data.report.DatasetReport`), batch_shapes (rect mode).
     """
 
+    # set by _set_records (and reordered in rect mode)
+    im_files: list[str]
+    shapes: np.ndarray  # (n, 2) original image shapes
+    labels: list[dict[str, Any]]
+
     def __init__(
         self,
         images: Sequence[str | Path] | str | Path,
@@ -205,11 +210,18 @@ class YOLODataset(Dataset):
         if self.augment and not self.rect:
             img, cls, corners, ratio_pad, i = self._train_sample(index)
         else:
-            shape = tuple(self.batch_shapes[index // self.batch_size]) if self.rect else (self.imgsz,) * 2
+            shape = self._rect_shape(index) if self.rect else (self.imgsz,) * 2
             img, cls, corners, _, ratio_pad, i = self._plain(index, shape)
         if self.augment:
             img, corners = self._photometric(img, corners)
         return self._format(img, cls, corners, ratio_pad, i)
+
+    def _rect_shape(self, index: int) -> tuple[int, int]:
+        """The letterbox (h, w) of the batch holding ``index`` (rect mode)."""
+        if self.batch_shapes is None:
+            raise RuntimeError("YOLODataset: rect mode without batch shapes (built with rect=False?)")
+        h, w = self.batch_shapes[index // self.batch_size]
+        return h, w
 
     def _format(self, img, cls, corners, ratio_pad, i) -> dict[str, Any]:
         h, w = img.shape[:2]

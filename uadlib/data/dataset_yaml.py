@@ -133,7 +133,7 @@ def load_dataset_yaml(path: str | Path) -> dict[str, Any]:
     if not any(cfg.get(s) for s in ("train", "val")):
         raise DatasetYAMLError(f"{yaml_file}: needs a 'train' or 'val' key")
     if cfg.get("synth"):
-        from .synth.writer import ensure_synth_dataset
+        from .synth.writer import ensure_synth_dataset  # the scene generators load only when a YAML asks for them
 
         ensure_synth_dataset(root, cfg["synth"], yaml_file)
     out: dict[str, Any] = dict(cfg)

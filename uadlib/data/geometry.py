@@ -76,7 +76,7 @@ def clipped_bounds(corners: np.ndarray, region: tuple[float, float, float, float
     allp, allok = np.concatenate(pts, 1), np.concatenate(ok, 1)
     lo = np.where(allok[..., None], allp, np.inf).min(1)
     hi = np.where(allok[..., None], allp, -np.inf).max(1)
-    nonempty = allok.any(1)
+    nonempty = np.asarray(allok.any(1))  # (n,) bool (asarray: for the type checker, a no-op here)
     xyxy = np.concatenate((lo, hi), 1)
     xyxy[~nonempty] = 0.0
     return xyxy.astype(np.float32), nonempty

@@ -13,11 +13,13 @@ from __future__ import annotations
 import difflib
 import os
 from collections.abc import Callable, Iterable, Mapping
+from importlib.resources.abc import Traversable
 from pathlib import Path
 from typing import Any
 
 import yaml
 
+from uadlib.core.resources import shipped_file, shipped_names
 from uadlib.data.augment.defaults import DEFAULT_AUG
 
 
@@ -217,19 +219,33 @@ def check_config(cfg: Mapping[str, Any], where: str = "config") -> None:
             raise TrainConfigError(f"{where}: key {key!r}: {problem}")
 
 
+def locate_recipe(path: str | os.PathLike) -> Path | Traversable:
+    """A recipe file, or the name of a recipe shipped with the package (``quickstart.yaml``, ``quickstart``)."""
+    local = Path(path).expanduser()
+    if local.is_file():
+        return local
+    shipped = shipped_file("recipes", local.name) if local.parent == Path(".") else None
+    if shipped is not None:
+        return shipped
+    known = shipped_names("recipes")
+    close = difflib.get_close_matches(local.name, known, n=3, cutoff=0.6)
+    hint = f"did you mean {', '.join(close)}?" if close else f"shipped recipes: {', '.join(known)}"
+    raise TrainConfigError(f"training config {path} is neither a file nor a shipped recipe; {hint}")
+
+
 def read_config_file(path: str | os.PathLike) -> dict[str, Any]:
-    path = Path(path)
-    if not path.is_file():
-        raise TrainConfigError(f"training config {path} does not exist")
+    """Read, normalise and check a recipe (a file, or a shipped recipe's name)."""
+    source = locate_recipe(path)
     try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
+        data = yaml.safe_load(source.read_text(encoding="utf-8")) or {}
     except yaml.YAMLError as e:
-        raise TrainConfigError(f"{path}: not valid YAML: {e}") from None
+        raise TrainConfigError(f"{source}: not valid YAML: {e}") from None
     if not isinstance(data, dict):
-        raise TrainConfigError(f"{path}: expected a mapping of training keys at the top level")
+        raise TrainConfigError(f"{source}: expected a mapping of training keys at the top level")
     data = _normalise(data)
-    check_config(data, str(path))
-    return _relative_to(data, path.parent)
+    check_config(data, str(source))
+    # a shipped recipe names zoo and dataset configs, never files beside it
+    return _relative_to(data, source.parent) if isinstance(source, Path) else data
 
 
 def _relative_to(data: dict[str, Any], folder: Path) -> dict[str, Any]:

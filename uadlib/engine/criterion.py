@@ -3,17 +3,20 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import torch
 from torch import nn
 
 from uadlib.losses import AnchorLoss, DetectionLoss, OBBLoss, v5_scaled_gains
 
+if TYPE_CHECKING:
+    from uadlib.models import DetectionModel
+
 LOSS_KEYS = ("box", "cls", "dfl", "obj", "iou_type", "topk", "alpha", "beta", "anchor_t", "balance", "min_size")
 
 
-def loss_class(model: nn.Module) -> type:
+def loss_class(model: nn.Module) -> type[DetectionLoss] | type[AnchorLoss]:
     """AnchorLoss for heads with an ``anchors`` buffer (YOLOv5), OBBLoss for OBB heads, else DetectionLoss."""
     head = model.head
     if isinstance(getattr(head, "anchors", None), torch.Tensor):
@@ -23,7 +26,7 @@ def loss_class(model: nn.Module) -> type:
     return DetectionLoss
 
 
-def build_criterion(model: nn.Module, cfg: Mapping[str, Any]):
+def build_criterion(model: DetectionModel, cfg: Mapping[str, Any]) -> DetectionLoss | AnchorLoss:
     """The loss object for ``model`` with the config's loss keys (``None`` keeps the loss's default).
 
     Keys that the chosen loss does not have (``obj`` for v8, ``dfl`` for v5) are ignored when they

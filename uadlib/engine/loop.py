@@ -11,10 +11,10 @@ apply the optimizer step (the AMP grad scaler makes the same sync anyway).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Mapping
-from contextlib import nullcontext
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import AbstractContextManager, nullcontext
 from dataclasses import dataclass, field, fields
-from typing import Any
+from typing import Any, Protocol
 
 import torch
 from torch import nn
@@ -49,6 +49,14 @@ class LoopSettings:
         return cls(**{f.name: cfg[f.name] for f in fields(cls)})
 
 
+class Batches(Protocol):
+    """What a training loader must be: iterable over batches, with a length (batches per epoch)."""
+
+    def __iter__(self) -> Iterator[dict]: ...
+
+    def __len__(self) -> int: ...
+
+
 @dataclass
 class LoopParts:
     """What an epoch works on.
@@ -71,7 +79,7 @@ class LoopParts:
     train_model: nn.Module
     criterion: Callable[[list[torch.Tensor], dict], tuple[torch.Tensor, torch.Tensor]]
     optimizer: torch.optim.Optimizer
-    loader: Iterable[dict]
+    loader: Batches
     lr_factor: Callable[[float], float]
     loss_names: tuple[str, ...]
     guard: NonFiniteGuard
@@ -151,34 +159,53 @@ class EpochLoop:
         imgs = batch["img"].to(dev, non_blocking=True).float() / 255
         targets = {k: batch[k].to(dev, non_blocking=True) for k in ("batch_idx", "cls", "bboxes")}
         no_sync = p.ctx.distributed and not sync
-        with p.train_model.no_sync() if no_sync else nullcontext():
+        with self._no_sync() if no_sync else nullcontext():
             with torch.autocast(device_type="cuda", dtype=torch.float16, enabled=self.amp):
                 out = p.train_model(imgs)
             # the objective runs in float32: its assigner and DFL softmax are precision-sensitive
             out = [o.float() for o in out]
             loss_sum, items = p.criterion(out, targets)
             loss = loss_sum.sum() * p.ctx.world_size  # DDP averages gradients; scale back to the global sum
-            (p.scaler.scale(loss) if self.amp else loss).backward()
+            scaler = self._scaler()
+            (scaler.scale(loss) if scaler is not None else loss).backward()
         return loss.detach(), items.detach()
+
+    def _no_sync(self) -> AbstractContextManager:
+        """DDP's context that skips the gradient all-reduce (accumulation steps between optimizer steps)."""
+        model = self.p.train_model
+        if not isinstance(model, nn.parallel.DistributedDataParallel):
+            raise TypeError(f"a distributed run needs the DistributedDataParallel wrapper as train_model, got "
+                            f"{type(model).__name__}")
+        return model.no_sync()
+
+    def _scaler(self) -> torch.amp.GradScaler | None:
+        """The AMP grad scaler when this loop uses AMP (decided by whether one was given), else None."""
+        if not self.amp:
+            return None
+        if self.p.scaler is None:
+            raise RuntimeError("EpochLoop: AMP was set up with a grad scaler, but parts.scaler is now None")
+        return self.p.scaler
 
     def _step(self, window_bad: torch.Tensor, epoch: int, i: int) -> None:
         """The optimizer step, unless a loss of the window (or the gradient norm) was not finite."""
         p = self.p
-        if self.amp:
-            p.scaler.unscale_(p.optimizer)
+        scaler = self._scaler()
+        if scaler is not None:
+            scaler.unscale_(p.optimizer)
         max_norm = self.s.clip_grad if self.s.clip_grad > 0 else float("inf")
         norm = torch.nn.utils.clip_grad_norm_(self.params, max_norm)
-        bad = window_bad if self.amp else window_bad | ~torch.isfinite(norm)  # AMP: the scaler handles overflow
+        # with AMP the scaler handles overflow
+        bad = window_bad if scaler is not None else window_bad | ~torch.isfinite(norm)
         if bool(any_rank(p.ctx, bad)):  # the step's one host sync
             p.optimizer.zero_grad(set_to_none=True)
-            if self.amp:
-                p.scaler.update()
+            if scaler is not None:
+                scaler.update()
             p.guard.bad(epoch, i)
             return
         p.guard.good()
-        if self.amp:
-            p.scaler.step(p.optimizer)
-            p.scaler.update()
+        if scaler is not None:
+            scaler.step(p.optimizer)
+            scaler.update()
         else:
             p.optimizer.step()
         p.optimizer.zero_grad(set_to_none=True)

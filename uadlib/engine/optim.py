@@ -52,6 +52,7 @@ def build_optimizer(model: nn.Module, name: str = "SGD", lr: float = 0.01, momen
     groups = [{"params": decay, "weight_decay": weight_decay},
               {"params": norm, "weight_decay": 0.0},
               {"params": bias, "weight_decay": 0.0}]
+    opt: torch.optim.Optimizer
     if name == "SGD":
         opt = torch.optim.SGD(groups, lr=lr, momentum=momentum, nesterov=True)
     elif name in ("Adam", "AdamW"):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import csv
 import math
 import os
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 
@@ -29,7 +29,7 @@ class ResultsCSV:
             else:
                 self.path.unlink()
 
-    def _write(self, rows: list[Mapping], fields: list[str], mode: str) -> None:
+    def _write(self, rows: Sequence[Mapping], fields: list[str], mode: str) -> None:
         with open(self.path, mode, newline="") as f:
             writer = csv.DictWriter(f, fieldnames=fields)
             if mode == "w":

@@ -11,7 +11,7 @@ sees exactly the batches the uninterrupted run would have seen, without saving a
 from __future__ import annotations
 
 from collections.abc import Iterator
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 from torch.utils.data import Dataset, DistributedSampler
@@ -35,6 +35,16 @@ class EpochSampler(DistributedSampler):
             yield (int(i), epoch)
 
 
+class RngDataset(Protocol):
+    """A map-style dataset that draws its randomness from its ``rng`` attribute (as ``YOLODataset`` does)."""
+
+    rng: np.random.Generator
+
+    def __len__(self) -> int: ...
+
+    def __getitem__(self, index: int) -> Any: ...
+
+
 class SeededDataset(Dataset):
     """Wraps a dataset with a numpy ``rng`` attribute; reseeds it per sample from ``(seed, epoch, index)``.
 
@@ -42,7 +52,7 @@ class SeededDataset(Dataset):
     ``labels``, ``close_mosaic`` ...) are reachable through the wrapper.
     """
 
-    def __init__(self, dataset: Dataset, seed: int = 0):
+    def __init__(self, dataset: RngDataset, seed: int = 0):
         self.dataset, self.seed = dataset, int(seed)
 
     def __len__(self) -> int:

@@ -11,7 +11,7 @@ import time
 import warnings
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import torch
 import torch.distributed as dist
@@ -28,7 +28,7 @@ from uadlib.engine.data_setup import (
     resolve_dataset,
     worker_count,
 )
-from uadlib.engine.distributed import barrier, broadcast, cleanup, setup_distributed
+from uadlib.engine.distributed import DistContext, barrier, broadcast, cleanup, setup_distributed
 from uadlib.engine.ema import ModelEMA, unwrap
 from uadlib.engine.guard import NonFiniteGuard
 from uadlib.engine.loop import EpochLoop, LoopParts, LoopSettings
@@ -36,7 +36,7 @@ from uadlib.engine.optim import build_optimizer, lr_factor
 from uadlib.engine.results import ResultsCSV, plot_results
 from uadlib.engine.state import all_finite, deterministic_mode, rng_state, seed_everything, set_rng_state
 from uadlib.engine.validator import validate
-from uadlib.models import build_model, load_model
+from uadlib.models import DetectionModel, build_model, load_model
 from uadlib.models.checkpoint import atomic_save, checkpoint_dict, read_state_dict
 
 
@@ -53,10 +53,24 @@ class Trainer:
                  _resume: tuple[dict, Path] | None = None):
         self.cfg = resolve_config(cfg, overrides)
         self._resume = _resume
-        self.ctx = None
+        self.ctx: DistContext | None = None  # set by setup()
         self.start_epoch, self.best_fitness, self.best_epoch = 0, float("-inf"), -1
-        self.run_dir: Path | None = None
+        self.run_dir: Path | None = None  # set by setup()
         self._built = False
+
+    @property
+    def _ctx(self) -> DistContext:
+        """The distributed context; only after :meth:`setup`."""
+        if self.ctx is None:
+            raise RuntimeError("Trainer: call setup() (or fit()) first: the distributed context is not set up")
+        return self.ctx
+
+    @property
+    def _run_dir(self) -> Path:
+        """The run directory; only after :meth:`setup`."""
+        if self.run_dir is None:
+            raise RuntimeError("Trainer: call setup() (or fit()) first: the run directory is not made yet")
+        return self.run_dir
 
     @classmethod
     def resume(cls, run: str | Path, overrides: Mapping[str, Any] | None = None) -> Trainer:
@@ -122,7 +136,7 @@ class Trainer:
         self.scaler = torch.amp.GradScaler("cuda") if use_amp else None
         self.guard = NonFiniteGuard(cfg["nan_abort"], enabled_warnings=self.main)
         self.train_model: nn.Module = self.model
-        if self.ctx.distributed:
+        if self._ctx.distributed:
             ids = [self.device.index] if self.device.type == "cuda" else None
             self.train_model = nn.parallel.DistributedDataParallel(self.model, device_ids=ids)
 
@@ -131,13 +145,13 @@ class Trainer:
             self.run_dir = self._resume[1]
         elif self.main:
             self.run_dir = increment_path(Path(self.cfg["project"]) / self.cfg["name"], self.cfg["exist_ok"])
-        self.run_dir = Path(broadcast(self.ctx, str(self.run_dir) if self.run_dir else None))
-        self.wdir = self.run_dir / "weights"
+        self.run_dir = run_dir = Path(broadcast(self._ctx, str(self.run_dir) if self.run_dir else None))
+        self.wdir = run_dir / "weights"
         if self.main:
             self.wdir.mkdir(parents=True, exist_ok=True)
-            (self.run_dir / "args.yaml").write_text(dump_config(self.cfg))
+            (run_dir / "args.yaml").write_text(dump_config(self.cfg))
             keep = self._resume[0]["train_state"]["epoch"] + 1 if self._resume else None
-            self.csv = ResultsCSV(self.run_dir / "results.csv", keep_until=keep)
+            self.csv = ResultsCSV(run_dir / "results.csv", keep_until=keep)
 
     def _load_resume_state(self, ckpt: dict) -> None:
         st = ckpt["train_state"]
@@ -169,13 +183,13 @@ class Trainer:
             finally:
                 if self.ctx is not None:
                     cleanup(self.ctx)
-        return self.run_dir
+        return self._run_dir
 
     def epoch_loop(self) -> EpochLoop:
         """The epoch loop over the parts built by :meth:`setup` (as they are now: tests swap some)."""
         parts = LoopParts(model=self.model, train_model=self.train_model, criterion=self.criterion,
                           optimizer=self.optimizer, loader=self.train_loader, lr_factor=self.lf,
-                          loss_names=self.loss_names, guard=self.guard, ctx=self.ctx, ema=self.ema,
+                          loss_names=self.loss_names, guard=self.guard, ctx=self._ctx, ema=self.ema,
                           scaler=self.scaler, sampler=self.sampler, dataset=self.train_set)
         return EpochLoop(parts, LoopSettings.from_config(self.cfg))
 
@@ -183,7 +197,8 @@ class Trainer:
         if self._resume is None:
             return
         states = self._resume[0]["train_state"]["rng"]
-        set_rng_state(states[self.ctx.rank] if len(states) == self.ctx.world_size else states[0])
+        ctx = self._ctx
+        set_rng_state(states[ctx.rank] if len(states) == ctx.world_size else states[0])
 
     def _end_epoch(self, epoch: int, losses: list[float], t0: float, train_s: float) -> bool:
         """Validate, log, checkpoint (rank 0); returns True when early stopping ends the run."""
@@ -196,7 +211,7 @@ class Trainer:
             improved = fitness > self.best_fitness
             if improved:
                 self.best_fitness, self.best_epoch = fitness, epoch
-            images = len(self.sampler) * self.ctx.world_size  # the samples of all ranks this epoch
+            images = len(self.sampler) * self._ctx.world_size  # the samples of all ranks this epoch
             row = {"epoch": epoch + 1, "time": round(seconds, 3), "time/train": round(train_s, 3),
                    "speed/train_images_per_s": round(images / max(train_s, 1e-9), 2),
                    **{f"train/{n}": v for n, v in zip(self.loss_names, losses)},
@@ -206,14 +221,14 @@ class Trainer:
             self.csv.append(row)
             self._print_epoch(epoch, losses, metrics, seconds)
         state = self._train_state(epoch)  # collective on every rank (gathers the RNG states)
-        if self.main:
+        if state is not None:  # rank 0
             self._save(epoch, metrics, improved, state)
         patience = self.cfg["patience"]
         stop = bool(self.main and patience and epoch - self.best_epoch >= patience)
-        stop = broadcast(self.ctx, stop)
+        stop = broadcast(self._ctx, stop)
         if stop and self.main and self.cfg["verbose"]:
             print(f"early stopping: no better fitness for {patience} epochs (best at epoch {self.best_epoch + 1})")
-        barrier(self.ctx)
+        barrier(self._ctx)
         return stop
 
     def _validate(self) -> dict:
@@ -224,9 +239,11 @@ class Trainer:
                         iou=self.cfg["iou"], max_det=self.cfg["max_det"], device=self.device, verbose=False)
 
     def _train_state(self, epoch: int) -> dict | None:
-        rng = [rng_state()]
-        if self.ctx.distributed:
-            rng = [None] * self.ctx.world_size
+        """The resumable training state on rank 0 (None on the other ranks)."""
+        ctx = self._ctx
+        rng: list[dict | None] = [rng_state()]
+        if ctx.distributed:
+            rng = [None] * ctx.world_size
             dist.all_gather_object(rng, rng_state())
         if not self.main:
             return None
@@ -238,11 +255,12 @@ class Trainer:
             "scaler": self.scaler.state_dict() if self.scaler is not None else None,
             "epoch": epoch, "best_fitness": self.best_fitness, "best_epoch": self.best_epoch,
             "guard": self.guard.state_dict(), "rng": rng, "cfg": dict(self.cfg),
-            "world_size": self.ctx.world_size,
+            "world_size": ctx.world_size,
         }
 
     def _save(self, epoch: int, metrics: dict, improved: bool, state: dict) -> None:
-        final = self.ema.module if self.ema is not None else self.model
+        # the average is a deep copy of self.model, so a DetectionModel too
+        final = cast(DetectionModel, self.ema.module) if self.ema is not None else self.model
         if not (all_finite(final.state_dict()) and all_finite(state["model"])):
             warnings.warn(f"epoch {epoch + 1}: the weights are not finite; not saving them (last.pt keeps the "
                           "previous epoch)", RuntimeWarning, stacklevel=2)
@@ -265,7 +283,7 @@ class Trainer:
         n_params = sum(p.numel() for p in self.model.parameters())
         print(f"uad-train: {self.cfg['model']} ({n_params:,} parameters, {self.task}, nc={self.data['nc']}) on "
               f"{self.data['yaml_file']} ({len(self.train_set)} training images), {self.device}, "
-              f"world size {self.ctx.world_size}, batch {self.cfg['batch']} (nominal {self.cfg['nbs']})")
+              f"world size {self._ctx.world_size}, batch {self.cfg['batch']} (nominal {self.cfg['nbs']})")
         start = f"resuming at epoch {self.start_epoch + 1}" if self.start_epoch else "starting"
         print(f"{start}; {self.cfg['epochs']} epochs; results in {self.run_dir}")
 
@@ -282,7 +300,7 @@ class Trainer:
         if not self.main:
             return
         if self.cfg["plots"]:
-            plot_results(self.run_dir / "results.csv")
+            plot_results(self._run_dir / "results.csv")
         best = self.wdir / "best.pt"
         if self.val_loader is not None and best.is_file() and (self.cfg["plots"] or self.cfg["verbose"]):
             model = load_model(best).to(self.device)

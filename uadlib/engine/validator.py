@@ -136,9 +136,9 @@ def validate(
     ``save_dir`` it writes ``metrics.json`` there, the curve and confusion-matrix PNGs with
     ``plots``, and ``predictions.json`` (COCO-style, boxes in original pixels) with ``save_json``.
     """
-    is_torch = isinstance(model, nn.Module)
+    torch_model = model if isinstance(model, nn.Module) else None
     if device is None:
-        device = next(model.parameters()).device if is_torch else torch.device("cpu")
+        device = next(torch_model.parameters()).device if torch_model is not None else torch.device("cpu")
     device = torch.device(device)
     rotated = _is_obb(model) if obb is None else obb
     model_names = list(getattr(model, "names", []) or [])
@@ -154,10 +154,10 @@ def validate(
     names = names if len(names) == nc else [str(i) for i in range(nc)]
     metrics = (OBBMetrics if rotated else DetectionMetrics)(nc, names)
     nms = non_max_suppression_obb if rotated else non_max_suppression
-    was_training = model.training if is_torch else False
-    if is_torch:
-        model.eval()
-    half = is_torch and next(model.parameters()).dtype == torch.float16
+    was_training = torch_model.training if torch_model is not None else False
+    if torch_model is not None:
+        torch_model.eval()
+    half = torch_model is not None and next(torch_model.parameters()).dtype == torch.float16
     timer, n_images, records = _Timer(), 0, []
     batches = tqdm(dataloader, desc="val", leave=False) if progress else dataloader
     try:
@@ -193,8 +193,8 @@ def validate(
                     records += _coco_records(full.cpu(), Path(batch["im_file"][i]).stem, rotated)
             n_images += len(dets)
     finally:
-        if is_torch:
-            model.train(was_training)
+        if torch_model is not None:
+            torch_model.train(was_training)
     results = metrics.compute()
     results["fitness"] = fitness(results)
     results["speed"] = timer.per_image(n_images)

@@ -7,6 +7,8 @@ handled by predicting only; measurement vectors may contain NaN entries, whose r
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 
@@ -95,8 +97,8 @@ class KinematicKalmanFilter(LinearKalmanFilter):
         dt: float,
         n_axes: int,
         model: str,
-        process_noise: float | np.ndarray,
-        measurement_noise: float | np.ndarray,
+        process_noise: float | Sequence[float] | np.ndarray,
+        measurement_noise: float | Sequence[float] | np.ndarray,
         x0: np.ndarray | None = None,
         initial_std: float | np.ndarray = 10.0,
         input_acceleration: bool = False,

@@ -45,7 +45,7 @@ class DownwardCamera:
     thin_lens: bool = True
 
     def __post_init__(self) -> None:
-        values = {
+        values: dict[str, list[float]] = {
             "focal_length_mm": [self.focal_length_mm],
             "pixel_size_um": list(self.pixel_size_um),
             "sensor_resolution": list(self.sensor_resolution),

@@ -43,8 +43,8 @@ class SlidingModeController:
         n = reference.n_axes
         self.n_axes = n
         self.reference = reference
-        s = np.asarray(surface, float)
-        s = np.broadcast_to(s, (n, 2)).copy() if s.shape in ((2,), (n, 2)) else None
+        given = np.asarray(surface, float)
+        s = np.broadcast_to(given, (n, 2)).copy() if given.shape in ((2,), (n, 2)) else None
         if s is None or np.any(s <= 0) or not np.all(np.isfinite(s)):
             raise ValueError(f"surface must be (s_pos, s_vel) > 0, or one such pair per axis; got {surface}")
         self.S = s

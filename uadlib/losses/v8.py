@@ -67,7 +67,7 @@ class DetectionLoss:
         """Anchor points (A, 2) and strides (A, 1) in grid units, and the input (height, width) in pixels."""
         if len(maps) != len(self.strides):
             raise ValueError(f"{type(self).__name__}: {len(maps)} maps for {len(self.strides)} head strides")
-        shapes = [tuple(x.shape[2:]) for x in maps]
+        shapes = [(x.shape[2], x.shape[3]) for x in maps]  # (B, C, H, W) maps
         points, stride = make_anchors(shapes, self.strides, 0.5, torch.float32, maps[0].device)
         image_hw = (shapes[0][0] * self.strides[0], shapes[0][1] * self.strides[0])
         return points, stride, image_hw

@@ -52,7 +52,7 @@ class ConfusionMatrix:
         np.add.at(self.matrix, (rows, gt_cls), 1)
         unmatched_det = np.ones(n_det, dtype=bool)
         unmatched_det[det_of_gt[matched]] = False
-        np.add.at(self.matrix, (pred_cls[unmatched_det], nc), 1)
+        np.add.at(self.matrix[:, nc], pred_cls[unmatched_det], 1)  # the background column (a view)
 
     def tp_fp(self) -> tuple[np.ndarray, np.ndarray]:
         """Per-class true positives (diagonal) and false positives (row sum minus diagonal)."""

@@ -15,7 +15,7 @@ def format_table(results: dict, names: Sequence[str] | None = None) -> str:
     lines = [header, f"{'all':>16} {results['n_images']:>8d} {n_inst:>10d} {results['mp']:>7.3f} "
              f"{results['mr']:>7.3f} {results['f1']:>7.3f} {results['map50']:>7.3f} {results['map50_95']:>9.3f}"]
     for c in np.flatnonzero(np.asarray(results["instances"]) > 0):
-        label = str(names[c]) if names is not None else str(c)
+        label = str(names[int(c)]) if names is not None else str(c)
         lines.append(
             f"{label[:16]:>16} {int(results['images'][c]):>8d} {int(results['instances'][c]):>10d} "
             f"{results['per_class_p'][c]:>7.3f} {results['per_class_r'][c]:>7.3f} "

@@ -206,7 +206,8 @@ class _Graph:
             raise ConfigError(f"{where}: cannot build with arguments {args} {kwargs or ''}: {e}") from None
 
 
-def build_layers(cfg: dict, in_chs: int = 3, source: str = "<dict>", activation=None):
+def build_layers(cfg: dict, in_chs: int = 3, source: str = "<dict>",
+                 activation=None) -> tuple[nn.Sequential, list[LayerRecord], set[int]]:
     """Build the layers of ``cfg``.
 
     Returns:

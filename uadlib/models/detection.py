@@ -4,12 +4,15 @@ from __future__ import annotations
 
 import copy
 from pathlib import Path
+from typing import cast
 
 import torch
 from torch import nn
 
 from uadlib.models.builder import ConfigError
 from uadlib.models.graph import LayerGraph
+from uadlib.models.summary import model_summary
+from uadlib.nn.head import DetectionHead
 
 
 class DetectionModel(LayerGraph):
@@ -31,8 +34,10 @@ class DetectionModel(LayerGraph):
         self._init_head()
 
     @property
-    def head(self) -> nn.Module:
-        return self.model[-1]
+    def head(self) -> DetectionHead:
+        # The last layer is the head (__init__ checks it ends the graph). The registered heads derive from
+        # DetectionHead; any other head must expose the same attributes (nc, nl, stride, bias_init).
+        return cast(DetectionHead, self.model[-1])
 
     @property
     def nc(self) -> int:
@@ -58,11 +63,13 @@ class DetectionModel(LayerGraph):
             feats = self.forward_features(torch.zeros(1, self.yaml["ch"], size, size))
         self.train(was_training)
         stride = torch.tensor([size / f.shape[-2] for f in feats])
-        if hasattr(self.head, "set_stride"):
-            self.head.set_stride(stride)
+        head = self.head
+        set_stride = getattr(head, "set_stride", None)
+        if set_stride is not None:
+            set_stride(stride)
         else:
-            self.head.stride = stride
-        self.head.bias_init()
+            head.stride = stride
+        head.bias_init()
 
     def forward_features(self, x: torch.Tensor) -> list[torch.Tensor]:
         """The head's input feature maps (all layers but the head)."""
@@ -71,13 +78,12 @@ class DetectionModel(LayerGraph):
     def fuse(self) -> DetectionModel:
         """Fold BatchNorm into the preceding convolutions (in place); outputs are unchanged."""
         for m in self.modules():
-            if m is not self and callable(getattr(m, "fuse", None)):
-                m.fuse()
+            fuse = getattr(m, "fuse", None)
+            if m is not self and callable(fuse):
+                fuse()
         return self
 
     def info(self, imgsz: int = 640, verbose: bool = True) -> str:
-        from uadlib.models.summary import model_summary
-
         text = model_summary(self, imgsz)
         if verbose:
             print(text)

@@ -31,13 +31,16 @@ class LayerGraph(nn.Module):
         saved: dict[int, torch.Tensor] = {}
         for i, m in enumerate(self.model):
             src = self._sources[i]
+            inp: torch.Tensor | list[torch.Tensor]  # one map, or a list of them (heads, Concat)
             if isinstance(src, list):
-                x = [x if j == i - 1 else saved[j] for j in src]
+                inp = [x if j == i - 1 else saved[j] for j in src]
             elif src not in (i - 1, -1):
-                x = saved[src]
+                inp = saved[src]
+            else:
+                inp = x
             if i == stop_at:
-                return x
-            x = m(x)
+                return inp
+            x = m(inp)
             if self._keep[i]:
                 saved[i] = x
         return x

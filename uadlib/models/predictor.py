@@ -11,12 +11,14 @@ from __future__ import annotations
 
 import os
 from collections.abc import Sequence
+from typing import cast
 
 import numpy as np
 import torch
 from torch import nn
 
 from uadlib.models.checkpoint import load_model, read_checkpoint
+from uadlib.models.detection import DetectionModel
 from uadlib.ops.nms import non_max_suppression, non_max_suppression_obb
 from uadlib.runtime.base import DetectorBase, positive_int
 from uadlib.runtime.errors import RuntimeInputError
@@ -25,10 +27,11 @@ from uadlib.runtime.metadata import normalize_names, parse_imgsz
 DEFAULT_IMGSZ = 640
 
 
-def _load(model, weights: str) -> tuple[nn.Module, int | None]:
+def _load(model, weights: str) -> tuple[DetectionModel, int | None]:
     """A model instance as given, or the checkpoint's model and its training image size."""
     if isinstance(model, nn.Module):
-        return model, None
+        # a DetectionModel, or a module with its interface (names, nc, task, stride): read duck-typed
+        return cast(DetectionModel, model), None
     path = os.fspath(model)
     try:
         ckpt = read_checkpoint(path)

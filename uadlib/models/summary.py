@@ -2,8 +2,14 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import torch
-from torch import nn
+
+from uadlib.profile import count_params
+
+if TYPE_CHECKING:
+    from uadlib.models.graph import LayerGraph
 
 
 def _shape(out) -> str:
@@ -28,7 +34,7 @@ def _fmt_arg(a) -> str:
 
 
 @torch.no_grad()
-def layer_output_shapes(model: nn.Module, imgsz: int = 640) -> list[str]:
+def layer_output_shapes(model: LayerGraph, imgsz: int = 640) -> list[str]:
     """Output shape (without batch) of each top-level layer in eval mode."""
     shapes: list[str] = [""] * len(model.model)
     hooks = [layer.register_forward_hook(lambda _m, _i, o, k=k: shapes.__setitem__(k, _shape(o)))
@@ -45,9 +51,7 @@ def layer_output_shapes(model: nn.Module, imgsz: int = 640) -> list[str]:
     return shapes
 
 
-def model_summary(model: nn.Module, imgsz: int = 640) -> str:
-    from uadlib.profile import count_params
-
+def model_summary(model: LayerGraph, imgsz: int = 640) -> str:
     shapes = layer_output_shapes(model, imgsz)
     rows = [("idx", "from", "n", "params", "module", "arguments", f"output @ {imgsz}")]
     for rec, layer, shape in zip(model.layers, model.model, shapes):

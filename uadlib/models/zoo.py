@@ -9,6 +9,7 @@ The zoo's files ship inside the package (``configs/models`` in the source tree),
 from __future__ import annotations
 
 import copy
+import difflib
 import re
 from importlib.resources.abc import Traversable
 from pathlib import Path
@@ -60,13 +61,12 @@ def locate(name: str | Path) -> tuple[Path | Traversable, str | None]:
         if exact.is_file():
             return exact, _scale_from_name(path.name, _read(exact))
         m = _SCALED.match(path.name)
-        base = shipped_dir("models") / f"{m['base']}{m['rest']}.yaml" if m else None
-        if base is not None and base.is_file():
-            if m["scale"] not in (_read(base).get("scales") or {}):
-                raise ConfigError(f"{base.name}: has no scale {m['scale']!r} (requested as {str(name)!r})")
-            return base, m["scale"]
-    import difflib
-
+        if m is not None:
+            base = shipped_dir("models") / f"{m['base']}{m['rest']}.yaml"
+            if base.is_file():
+                if m["scale"] not in (_read(base).get("scales") or {}):
+                    raise ConfigError(f"{base.name}: has no scale {m['scale']!r} (requested as {str(name)!r})")
+                return base, m["scale"]
     close = difflib.get_close_matches(path.name, zoo_names(), n=3, cutoff=0.6)
     hint = f"; did you mean {', '.join(close)}?" if close else f"; zoo: {', '.join(zoo_names())}"
     raise ConfigError(f"model config {str(name)!r} is neither a YAML file nor a zoo name{hint}")

@@ -13,6 +13,7 @@ import copy
 import re
 from collections.abc import Callable
 from functools import partial
+from typing import cast
 
 from torch import nn
 
@@ -44,6 +45,8 @@ def _parse_call_args(text: str, spec: str) -> tuple[list, dict]:
         return [], {}
     try:
         call = ast.parse(f"f({text})", mode="eval").body
+        if not isinstance(call, ast.Call):  # e.g. "1) + g(2" parses as an expression around two calls
+            raise ValueError("not a single argument list")
         args = [ast.literal_eval(a) for a in call.args]
         kwargs = {k.arg: ast.literal_eval(k.value) for k in call.keywords}
     except (SyntaxError, ValueError) as e:
@@ -61,8 +64,8 @@ def activation_factory(act: ActLike = True) -> Callable[[], nn.Module]:
         return partial(copy.deepcopy, act)
     if isinstance(act, type) and issubclass(act, nn.Module):
         return act
-    if callable(act):
-        return act
+    if callable(act):  # a factory, or some other class: trusted (duck-typed) to build the activation
+        return cast(Callable[[], nn.Module], act)
     if isinstance(act, str):
         m = _SPEC.match(act)
         if not m:

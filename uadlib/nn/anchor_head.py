@@ -7,6 +7,7 @@ import math
 import torch
 from torch import nn
 
+from uadlib.nn.head import DetectionHead
 from uadlib.registry import BLOCKS, BlockSpec
 
 V5_ANCHORS = ((10, 13, 16, 30, 33, 23), (30, 61, 62, 45, 59, 119), (116, 90, 156, 198, 373, 326))
@@ -16,7 +17,7 @@ V5_ANCHORS = ((10, 13, 16, 30, 33, 23), (30, 61, 62, 45, 59, 119), (116, 90, 156
     "AnchorDetect", BlockSpec(out="none", inputs="list", example=(3, [[10, 13, 16, 30], [30, 61, 62, 45]]),
                               example_inputs=(16, 32))
 )
-class AnchorDetect(nn.Module):
+class AnchorDetect(DetectionHead):
     """YOLOv5 head: one 1x1 conv per level predicting na anchors x (x, y, w, h, obj, classes).
 
     Train mode: per level (B, ch[i], H, W) -> (B, na, H, W, 5 + nc) raw logits. Eval mode:
@@ -26,6 +27,8 @@ class AnchorDetect(nn.Module):
     ``anchors`` is given in pixels (one flat (w, h, w, h, ...) row per level) and stored as a buffer
     in grid units of each level once the strides are known (:meth:`set_stride`).
     """
+
+    anchors: torch.Tensor  # (nl, na, 2) buffer, registered in __init__
 
     def __init__(self, nc: int = 80, anchors=V5_ANCHORS, ch: tuple[int, ...] = ()):
         super().__init__()
@@ -72,6 +75,9 @@ class AnchorDetect(nn.Module):
     def bias_init(self) -> None:
         """Objectness prior of ~8 objects per 640 px image and level; class prior 0.6 / nc."""
         for conv, s in zip(self.m, self.stride.tolist()):
-            b = conv.bias.view(self.na, -1)
+            bias = conv.bias
+            if not isinstance(bias, torch.Tensor):
+                raise TypeError(f"AnchorDetect: the per-level predictor must have a bias, got {conv}")
+            b = bias.view(self.na, -1)
             b.data[:, 4] += math.log(8 / (640 / s) ** 2)
             b.data[:, 5 : 5 + self.nc] += math.log(0.6 / (self.nc - 0.99999))

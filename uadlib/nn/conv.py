@@ -45,7 +45,7 @@ class Conv(nn.Module):
             in_chs, out_chs, kernel_size, stride, autopad(kernel_size, padding, dilation),
             groups=groups, dilation=dilation, bias=False,
         )
-        self.bn = nn.BatchNorm2d(out_chs, eps=BN_EPS, momentum=BN_MOMENTUM)
+        self.bn: nn.Module = nn.BatchNorm2d(out_chs, eps=BN_EPS, momentum=BN_MOMENTUM)  # Identity once fused
         self.act = make_activation(act)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:

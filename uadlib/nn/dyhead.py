@@ -25,7 +25,7 @@ from torch import nn
 from uadlib.nn.activation import ActLike
 from uadlib.nn.conv import Conv
 from uadlib.nn.dcn import ModulatedDeformConv2d
-from uadlib.nn.head import HEAD_SPEC, OBB, Detect
+from uadlib.nn.head import HEAD_SPEC, OBB, Detect, HeadSpecArgs
 from uadlib.registry import BLOCKS, BlockSpec
 
 
@@ -86,6 +86,7 @@ class DyHeadBlock(nn.Module):
         super().__init__()
         self.offset = nn.Conv2d(chs, 27, 3, padding=1)  # 18 offsets (dy, dx per tap) + 9 mask logits
         nn.init.zeros_(self.offset.weight)
+        assert self.offset.bias is not None  # a Conv2d has a bias unless built with bias=False
         nn.init.zeros_(self.offset.bias)
         self.mid = DeformGN(chs, 1)
         self.finer = DeformGN(chs, 2)
@@ -123,7 +124,7 @@ class DyHeadTower(nn.Module):
         return self.blocks([a(x) for a, x in zip(self.align, feats)])
 
 
-_DY_SPEC = {**HEAD_SPEC, "example_inputs": (16, 32, 64)}
+_DY_SPEC: HeadSpecArgs = {**HEAD_SPEC, "example_inputs": (16, 32, 64)}
 
 
 @BLOCKS.register("DyDetect", BlockSpec(example=(3, 16, 1), **_DY_SPEC))

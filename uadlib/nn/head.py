@@ -8,6 +8,7 @@ for OBB, the angle in radians. Anchors are ordered level by level, row-major wit
 from __future__ import annotations
 
 import math
+from typing import TypedDict
 
 import torch
 from torch import nn
@@ -15,9 +16,43 @@ from torch import nn
 from uadlib.nn.activation import ActLike
 from uadlib.nn.conv import Conv
 from uadlib.ops.anchors import dist2bbox, dist2rbox, make_anchors
-from uadlib.registry import BLOCKS, BlockSpec
+from uadlib.registry import BLOCKS, BlockSpec, InRule, OutRule
 
-HEAD_SPEC = dict(out="none", inputs="list", example_inputs=(16, 32))
+
+class HeadSpecArgs(TypedDict):
+    """The :class:`~uadlib.registry.BlockSpec` keywords every head shares (``BlockSpec(example=..., **HEAD_SPEC)``)."""
+
+    out: OutRule
+    inputs: InRule
+    example_inputs: tuple[int, ...]
+
+
+HEAD_SPEC: HeadSpecArgs = {"out": "none", "inputs": "list", "example_inputs": (16, 32)}
+
+
+class DetectionHead(nn.Module):
+    """The interface of a detection head that the model, the losses and the exporters read.
+
+    Subclasses set ``nc`` (classes), ``nl`` (levels) and ``stride`` (per level, set by the model
+    after a dry forward) and implement :meth:`bias_init`.
+    """
+
+    nc: int
+    nl: int
+    stride: torch.Tensor
+
+    def bias_init(self) -> None:
+        """Initialise the prediction biases to their priors (called once the strides are known)."""
+        raise NotImplementedError
+
+
+def _last_bias(branch: nn.Module) -> torch.Tensor:
+    """The bias of a branch's final predictor (the branches are Sequentials ending in a biased 1x1 Conv2d)."""
+    last = branch[-1] if isinstance(branch, (nn.Sequential, nn.ModuleList)) else None
+    bias = getattr(last, "bias", None)
+    if not isinstance(bias, torch.Tensor):
+        raise TypeError(f"a head branch must be a Sequential whose last layer has a bias, got {branch}")
+    return bias
 
 
 class DFL(nn.Module):
@@ -45,7 +80,7 @@ def _branch(in_chs: int, hidden: int, out_chs: int, act: ActLike) -> nn.Sequenti
 
 
 @BLOCKS.register("Detect", BlockSpec(example=(3,), **HEAD_SPEC))
-class Detect(nn.Module):
+class Detect(DetectionHead):
     """YOLOv8 decoupled anchor-free head with DFL box regression.
 
     Per level i: (B, ch[i], H_i, W_i) -> box branch (B, 4 reg_max, H_i, W_i) and class branch
@@ -81,7 +116,7 @@ class Detect(nn.Module):
         return maps if self.training else self.decode(maps)
 
     def anchors(self, maps: list[torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
-        shapes = [tuple(m.shape[2:4]) for m in maps]
+        shapes = [(m.shape[2], m.shape[3]) for m in maps]
         return make_anchors(shapes, self.stride.tolist(), 0.5, maps[0].dtype, maps[0].device)
 
     def decode(self, maps: list[torch.Tensor]) -> torch.Tensor:
@@ -95,8 +130,8 @@ class Detect(nn.Module):
     def bias_init(self) -> None:
         """Box logits start at 1; class logits at the prior of ~5 objects per 640 px image and level."""
         for box, cls, s in zip(self.cv2, self.cv3, self.stride.tolist()):
-            box[-1].bias.data[:] = 1.0
-            cls[-1].bias.data[: self.nc] = math.log(5 / self.nc / (640 / s) ** 2)
+            _last_bias(box).data[:] = 1.0
+            _last_bias(cls).data[: self.nc] = math.log(5 / self.nc / (640 / s) ** 2)
 
 
 @BLOCKS.register("OBB", BlockSpec(example=(3, 1), **HEAD_SPEC))

@@ -5,12 +5,14 @@ from __future__ import annotations
 from torch import nn
 
 from uadlib.nn.activation import ActLike
-from uadlib.nn.head import HEAD_SPEC, Detect
+from uadlib.nn.head import HEAD_SPEC, Detect, HeadSpecArgs
 from uadlib.nn.ugdconv import UGDConv2
 from uadlib.registry import BLOCKS, BlockSpec
 
+_LW_SPEC: HeadSpecArgs = {**HEAD_SPEC, "example_inputs": (16, 32)}
 
-@BLOCKS.register("LwDetect", BlockSpec(example=(3,), **{**HEAD_SPEC, "example_inputs": (16, 32)}))
+
+@BLOCKS.register("LwDetect", BlockSpec(example=(3,), **_LW_SPEC))
 class LwDetect(Detect):
     """Detect with each branch cut to one UGDConv2 (replacing the two 3x3 Convs) and the 1x1 predictor.
 

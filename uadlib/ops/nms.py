@@ -96,6 +96,7 @@ def greedy_suppression(
         if kept_boxes is not None and kept_boxes.shape[0]:
             over = pairwise_iou(kept_boxes, sorted_boxes[pos]) > iou_thres
             if sorted_groups is not None:
+                assert kept_groups is not None  # grown with kept_boxes whenever there are groups
                 over &= kept_groups[:, None] == sorted_groups[pos][None, :]
             pos = pos[~over.any(0)]  # drop what the earlier chunks already suppress
         cb = sorted_boxes[pos]

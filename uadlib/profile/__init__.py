@@ -37,8 +37,9 @@ def profile(model: nn.Module, imgsz=640, batch: int = 1, fuse: bool = True, late
     size16, size32 = model_size_mb(model, torch.float16), model_size_mb(model, torch.float32)
     work = copy.deepcopy(model).eval()
     gflops_conv = count_flops_conv_modules(work, imgsz, batch)
-    if fuse and callable(getattr(work, "fuse", None)):
-        work.fuse()
+    fuse_bn = getattr(work, "fuse", None)
+    if fuse and callable(fuse_bn):
+        fuse_bn()
     flops = count_flops_all(work, imgsz, batch)
     result = {"params": params, "gflops": flops["gflops"], "gflops_conv": gflops_conv,
               "size_mb_fp16": size16, "size_mb_fp32": size32, "imgsz": imgsz, "batch": batch,

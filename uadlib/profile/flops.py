@@ -73,7 +73,7 @@ def _pool_flops(name: str, args, out) -> int | None:
 class _OtherOpCounter(TorchDispatchMode):
     """Counts the ops FlopCounterMode has no formula for (see module docstring)."""
 
-    def __init__(self):
+    def __init__(self) -> None:
         super().__init__()
         self.flops = 0
         self.fallback: Counter = Counter()

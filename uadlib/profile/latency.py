@@ -15,8 +15,9 @@ def measure_latency(model: nn.Module, imgsz=640, batch: int = 1, threads: int | 
                     warmup: int = 3, fuse: bool = True) -> float:
     """Median milliseconds per forward pass (eval mode; BN folded when ``fuse``; ``threads`` CPU threads)."""
     work = copy.deepcopy(model).eval()
-    if fuse and callable(getattr(work, "fuse", None)):
-        work.fuse()
+    fuse_bn = getattr(work, "fuse", None)
+    if fuse and callable(fuse_bn):
+        fuse_bn()
     h, w = (imgsz, imgsz) if isinstance(imgsz, int) else imgsz
     p = next(work.parameters())
     x = torch.rand(batch, 3, h, w, dtype=p.dtype, device=p.device)

@@ -176,6 +176,7 @@ class LTVMPC:
             plan = np.column_stack([np.clip(plan[:, 0], *self.params.accel_bounds),
                                     np.clip(plan[:, 1], -self.params.max_steer, self.params.max_steer)])
             # The interior point solution sits strictly inside the bounds; clipping only removes rounding.
+        assert result is not None  # MPCConfig checks sqp_iterations >= 1
         self._plan = plan
         states = euler_rollout(state, plan, cfg.dt, self.params.wheelbase)
         return MPCSolution(plan, states, result.x[NU * n :], result.status, result.iterations)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -151,8 +152,9 @@ class DetectorBase:
         self.stats.reset()
 
     def _nms_kwargs(self) -> dict:
-        kw = dict(conf_thres=self.conf, iou_thres=self.iou, classes=self.classes, agnostic=self.agnostic,
-                  multi_label=self.multi_label, max_det=self.max_det, max_nms=self.max_nms)
+        kw: dict[str, Any] = dict(conf_thres=self.conf, iou_thres=self.iou, classes=self.classes,
+                                  agnostic=self.agnostic, multi_label=self.multi_label, max_det=self.max_det,
+                                  max_nms=self.max_nms)
         if self.task == "obb":
             kw["iou"] = self.rotated_iou
         return kw

@@ -23,7 +23,7 @@ def _first_line(e: Exception, limit: int = 160) -> str:
 
 
 def _session(path: Path, threads: int | None, providers):
-    import onnxruntime as ort
+    import onnxruntime as ort  # here, not at the top: `import uadlib.runtime` (NMS, results) stays light
 
     if not path.is_file():
         raise RuntimeInputError(f"{path}: no such model file" if not path.exists() else f"{path}: not a file")

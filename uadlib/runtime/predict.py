@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import cv2
+import numpy as np
 
 from uadlib.runtime.base import DetectorBase
 from uadlib.runtime.draw import draw_result
@@ -69,11 +70,11 @@ class _Outputs:
     def _video_writer(self, frame: Frame) -> cv2.VideoWriter:
         if self._video is None or self._video[0] != frame.path:
             self.close()
-            h, w = frame.image.shape[:2]
+            h, w = _image(frame).shape[:2]
             out = self.save_dir / f"{self._stem(frame.path)}.mp4"
-            writer = cv2.VideoWriter(str(out), cv2.VideoWriter_fourcc(*"mp4v"), frame.fps or 30.0, (w, h))
+            writer = cv2.VideoWriter(str(out), cv2.VideoWriter.fourcc(*"mp4v"), frame.fps or 30.0, (w, h))
             if not writer.isOpened():  # no MPEG-4 encoder in this OpenCV build: Motion-JPEG AVI
-                writer = cv2.VideoWriter(str(out.with_suffix(".avi")), cv2.VideoWriter_fourcc(*"MJPG"),
+                writer = cv2.VideoWriter(str(out.with_suffix(".avi")), cv2.VideoWriter.fourcc(*"MJPG"),
                                          frame.fps or 30.0, (w, h))
             self._video = (frame.path, writer)
         return self._video[1]
@@ -82,7 +83,7 @@ class _Outputs:
         stem = self._stem(frame.path)
         video = frame.index is not None
         if self.draw:
-            drawn = draw_result(frame.image, result)
+            drawn = draw_result(_image(frame), result)
             if video:
                 self._video_writer(frame).write(drawn)
             else:
@@ -98,6 +99,13 @@ class _Outputs:
         if self._video is not None:
             self._video[1].release()
             self._video = None
+
+
+def _image(frame: Frame) -> np.ndarray:
+    """The frame's image; frames that could not be read are skipped before they reach the outputs."""
+    if frame.image is None:
+        raise ValueError(f"{frame.path}: no image to write ({frame.problem or 'not read'})")
+    return frame.image
 
 
 def _batches(frames: Iterable[Frame], size: int, on_skip: Callable[[Frame], None]):

@@ -41,7 +41,7 @@ class Detection:
         return type(other) is type(self) and _same((self.xyxy, self.conf, self.cls, self.name),
                                                    (other.xyxy, other.conf, other.cls, other.name))
 
-    __hash__ = None
+    # unhashable: defining __eq__ without __hash__ makes Python set __hash__ = None
 
     def __repr__(self) -> str:
         box = ", ".join(f"{v:.1f}" for v in self.xyxy)
@@ -83,7 +83,7 @@ class OrientedDetection:
         return type(other) is type(self) and _same([getattr(self, f) for f in fields],
                                                    [getattr(other, f) for f in fields])
 
-    __hash__ = None
+    # unhashable: defining __eq__ without __hash__ makes Python set __hash__ = None
 
     def __repr__(self) -> str:
         box = ", ".join(f"{v:.1f}" for v in self.xywhr[:4])
@@ -134,6 +134,7 @@ class ImageResult(list):
         self.timing = timing or Timing()
         cls = self.data[:, -1].astype(np.int64)
         conf = self.data[:, -2]
+        items: list[Detection] | list[OrientedDetection]
         if task == "obb":
             polygons = xywhr2corners(self.data[:, :5]) if len(self.data) else np.zeros((0, 4, 2), np.float32)
             items = [OrientedDetection(b, p, float(c), int(k), self._name(k))

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from functools import partial
+from typing import Any
 
 import numpy as np
 
@@ -151,7 +153,7 @@ def run_road_scenario(
     u = np.zeros(2)
     ids = np.arange(len(scenario.obstacles))
     half = (scenario.obstacles[0].length / 2, scenario.obstacles[0].width / 2) if scenario.obstacles else (0, 0)
-    logs = {k: [] for k in ("t", "x", "u", "lane", "vt")}
+    logs: dict[str, list[Any]] = {k: [] for k in ("t", "x", "u", "lane", "vt")}
     fine_states, fine_t = [ego.copy()], [0.0]
     failures, solve_time = 0, 0.0
     for step in range(n_steps):
@@ -162,7 +164,7 @@ def run_road_scenario(
             tracker.predict(cfg.control_dt if step else 0.0)
             centres = scenario.obstacle_centres(t)[0]
             tracker.update(sensor.observe(ego, centres, ids), t,
-                           visible=lambda pos, ego=ego: sensor.in_view(ego, pos))
+                           visible=partial(sensor.in_view, ego))
             tracks = _with_blind_spot(tracker.estimates(), scenario, t, ego, sensor, cfg.blind_spot_range)
         plan = local.plan(ego, tracks, t)
         t0 = time.perf_counter()

@@ -41,7 +41,7 @@ class RoadScenario:
     road: RoadConfig = RoadConfig()
     start_lane: int = 0
 
-    def obstacle_centres(self, t: np.ndarray) -> np.ndarray:
+    def obstacle_centres(self, t: float | np.ndarray) -> np.ndarray:
         """(len(t), n_obstacles, 2) true centres."""
         t = np.atleast_1d(np.asarray(t, np.float64))
         return np.stack([ob.centres(t, self.road) for ob in self.obstacles], axis=1)

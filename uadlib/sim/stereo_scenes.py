@@ -154,7 +154,7 @@ def random_texture(shape: tuple[int, int], rng: np.random.Generator, blur: float
     """Band-limited random texture (uint8) that block matching can lock onto: sums of blurred noise at
     several scales, contrast-stretched."""
     h, w = shape
-    acc = np.zeros((h, w), np.float32)
+    acc: np.ndarray = np.zeros((h, w), np.float32)
     for scale, weight in ((1, 1.0), (4, 0.7), (16, 0.5)):
         small = rng.standard_normal((max(h // scale, 2), max(w // scale, 2))).astype(np.float32)
         acc += weight * cv2.resize(small, (w, h), interpolation=cv2.INTER_CUBIC)
@@ -222,4 +222,5 @@ def render_rectified_pair(
         views.append(np.clip(image, 0, 255).astype(np.uint8))
         if depth_left is None:
             depth_left = depth
+    assert depth_left is not None  # set by the first (left) camera
     return views[0], views[1], depth_left

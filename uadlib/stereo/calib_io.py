@@ -130,8 +130,11 @@ def calibration_from_dict(data: Any, path: str | os.PathLike = "<dict>") -> Ster
         _check_intrinsics(arrays[key], key, path)
     for key in ("R", "R1", "R2"):
         _check_rotation(arrays[key], key, path)
-    errors = _errors(data.get("reprojection_error", {}), path)
-    return StereoCalibration(image_size=size, **arrays, **errors)
+    err = _errors(data.get("reprojection_error", {}), path)
+    a = arrays
+    return StereoCalibration(image_size=size, K1=a["K1"], D1=a["D1"], K2=a["K2"], D2=a["D2"], R=a["R"], T=a["T"],
+                             R1=a["R1"], R2=a["R2"], P1=a["P1"], P2=a["P2"], Q=a["Q"], rms_left=err["rms_left"],
+                             rms_right=err["rms_right"], rms_stereo=err["rms_stereo"])
 
 
 def _image_size(value: Any, path: str | os.PathLike) -> tuple[int, int]:

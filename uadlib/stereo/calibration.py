@@ -127,7 +127,8 @@ def calibrate_camera(
     """
     pts = _check_views(image_points, spec, "image_points")
     obj = [spec.object_points()] * len(pts)
-    rms, K, D, rvecs, tvecs, _, _, per_view = cv2.calibrateCameraExtended(
+    # OpenCV allocates the camera matrix and distortion outputs when given None; its stubs type them as required
+    rms, K, D, rvecs, tvecs, _, _, per_view = cv2.calibrateCameraExtended(  # type: ignore[call-overload]
         obj, pts, tuple(image_size), None, None, flags=flags
     )
     return CameraCalibration(

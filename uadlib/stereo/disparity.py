@@ -76,7 +76,7 @@ class SGBMConfig:
     def create(self, channels: int = 1) -> cv2.StereoSGBM:
         """Build the OpenCV matcher for images with ``channels`` channels."""
         p1, p2 = self.penalties(channels)
-        return cv2.StereoSGBM_create(
+        return cv2.StereoSGBM.create(
             minDisparity=self.min_disparity, numDisparities=self.num_disparities, blockSize=self.block_size,
             P1=p1, P2=p2, disp12MaxDiff=self.disp12_max_diff, preFilterCap=self.pre_filter_cap,
             uniquenessRatio=self.uniqueness_ratio, speckleWindowSize=self.speckle_window_size,

@@ -72,8 +72,9 @@ def read_voc_xml(xml_file: str | Path, images_dir: str | Path, skip_difficult: b
         raise ValueError(f"{xml_file}: not valid XML ({err})") from err
     image = _find_image(xml_file, root.findtext("filename"), images_dir)
     size = root.find("size")
-    if size is not None and size.findtext("width") and size.findtext("height"):
-        w, h = int(float(size.findtext("width"))), int(float(size.findtext("height")))
+    width, height = (size.findtext("width"), size.findtext("height")) if size is not None else (None, None)
+    if width and height:
+        w, h = int(float(width)), int(float(height))
     else:
         w, h = 0, 0
     if w <= 0 or h <= 0:  # some tools write 0 x 0: measure the image

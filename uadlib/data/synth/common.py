@@ -22,7 +22,7 @@ def random_colour(rng: np.random.Generator, s_range=(0.0, 1.0), v_range=(0.15, 1
     return np.array((b * 255, g * 255, r * 255), np.float32)
 
 
-def scaled(colour, factor: float) -> tuple[float, float, float]:
+def scaled(colour, factor: float) -> tuple[float, ...]:
     """Colour times a brightness factor, clipped, as the tuple OpenCV drawing wants."""
     return tuple(min(255.0, max(0.0, float(c) * factor)) for c in colour)
 
@@ -161,11 +161,11 @@ def instance_boxes(idmap: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
 
 def motion_blur(img: np.ndarray, length: int, angle_deg: float) -> np.ndarray:
     """Linear motion blur: average along a line of ``length`` px at ``angle_deg``."""
-    k = np.zeros((length, length), np.float32)
-    k[length // 2, :] = 1.0
+    line = np.zeros((length, length), np.float32)
+    line[length // 2, :] = 1.0
     rot = cv2.getRotationMatrix2D(((length - 1) / 2, (length - 1) / 2), angle_deg, 1.0)
-    k = cv2.warpAffine(k, rot, (length, length))
-    k /= max(k.sum(), 1e-6)
+    k = cv2.warpAffine(line, rot, (length, length))
+    k = k / max(k.sum(), 1e-6)
     return cv2.filter2D(img, -1, k, borderType=cv2.BORDER_REFLECT)
 
 

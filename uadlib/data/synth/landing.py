@@ -151,7 +151,8 @@ def landing_scene(
     ang = rng.uniform(0, 2 * np.pi)
     sun = rng.uniform(0.2, 1.2) * np.array([np.cos(ang), np.sin(ang)])
     mode, gain, sigma, shadow = _light_mode(rng)
-    hot_spots, placed = [], []
+    hot_spots: list[tuple[float, float, float]] = []
+    placed: list[np.ndarray] = []  # the (4, 2) corners of every vehicle and board placed so far
     ink = scaled(random_colour(rng, (0.0, 0.3), (0.02, 0.25)), 1.0)
     paper = scaled(random_colour(rng, (0.0, 0.12), (0.75, 1.0)), 1.0)
     scenario = rng.random()
@@ -163,7 +164,8 @@ def landing_scene(
         if pose is not None:
             mark = pose
     if mark is not None:
-        draw_board(rng, p, *mark, m, 0, ink, paper)
+        bx, by, heading = mark
+        draw_board(rng, p, bx, by, heading, m, 0, ink, paper)
         if 0.5 * m >= MIN_MARK_PX:
             boxes.append((1, mark[0], mark[1], 0.5 * m, 0.5 * m, mark[2]))
         if rng.random() < 0.12:
@@ -172,7 +174,8 @@ def landing_scene(
         for _ in range(int(rng.integers(1, 3))):
             pose = _place_vehicle(rng, h, w, m, 1.0, 1.0, None, placed)
             if pose is not None:
-                draw_board(rng, p, *pose, m, int(rng.integers(1, 5)), ink, paper)
+                bx, by, heading = pose
+                draw_board(rng, p, bx, by, heading, m, int(rng.integers(1, 5)), ink, paper)
     if rng.random() < 0.3:  # platform or UAV motion
         img = motion_blur(img, int(rng.integers(3, 4 + 4 * w // 320)) | 1, rng.uniform(0, 180))
     elif rng.random() < 0.1:

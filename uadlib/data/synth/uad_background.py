@@ -151,14 +151,14 @@ def _clutter(rng: np.random.Generator, cam: Camera, p: Painter) -> None:
     if rng.random() < 0.25:  # fence: rails on short posts receding towards the horizon
         row0, row1 = cam.ground_row(rng.uniform(0.05, 0.3)), cam.ground_row(rng.uniform(0.6, 1.0))
         x0, x1 = rng.uniform(0, cam.w), rng.uniform(0, cam.w)
-        col = scaled(random_colour(rng, (0.0, 0.5), (0.2, 0.8)), 1.0)
+        fence = scaled(random_colour(rng, (0.0, 0.5), (0.2, 0.8)), 1.0)
         for t in np.linspace(0, 1, int(rng.integers(6, 14))):
             row, x = row0 + (row1 - row0) * t, x0 + (x1 - x0) * t
             m = cam.metres_to_px(row)
-            p.line((x, row), (x, row - 1.1 * m), max(1.0, 0.08 * m), col)
+            p.line((x, row), (x, row - 1.1 * m), max(1.0, 0.08 * m), fence)
         for rail in (0.5, 1.0):
             m0, m1 = cam.metres_to_px(row0), cam.metres_to_px(row1)
-            p.line((x0, row0 - rail * m0), (x1, row1 - rail * m1), max(1.0, 0.04 * (m0 + m1)), col)
+            p.line((x0, row0 - rail * m0), (x1, row1 - rail * m1), max(1.0, 0.04 * (m0 + m1)), fence)
 
 
 def draw_background(rng: np.random.Generator, h: int, w: int) -> tuple[np.ndarray, Camera]:
@@ -170,7 +170,7 @@ def draw_background(rng: np.random.Generator, h: int, w: int) -> tuple[np.ndarra
     # float pixels; the upsampling also softens the horizon a little, as optics do)
     hh, hw = (h + 1) // 2, (w + 1) // 2
     half = Camera(hh, hw, horizon / 2, cam.cam_height, haze, cam.haze_strength)
-    img_f = np.zeros((hh, hw, 3), np.float32)
+    img_f: np.ndarray = np.zeros((hh, hw, 3), np.float32)
     if horizon > 0:
         sky = _sky(rng, hh, hw, half.horizon)
         img_f[: sky.shape[0]] = sky

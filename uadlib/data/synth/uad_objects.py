@@ -26,7 +26,7 @@ class Style:
     haze: np.ndarray
     haze_t: float
 
-    def c(self, colour, f: float = 1.0) -> tuple[float, float, float]:
+    def c(self, colour, f: float = 1.0) -> tuple[float, ...]:
         """``colour`` lit by this instance's light times ``f`` and fogged by its haze."""
         k, t = self.light * f * (1 - self.haze_t), self.haze_t
         return tuple(min(255.0, max(0.0, float(c) * k + float(hz) * t)) for c, hz in zip(colour, self.haze))

@@ -104,7 +104,7 @@ def make_landing_dataset(root: str | Path, n_train: int = 200, n_val: int = 50, 
                           seed, scene, spec)
 
 
-_MAKERS = {"uad": make_uad_dataset, "landing": make_landing_dataset}
+_MAKERS: dict[str, Callable[..., Path]] = {"uad": make_uad_dataset, "landing": make_landing_dataset}
 
 
 def ensure_synth_dataset(root: str | Path, spec: dict[str, Any], yaml_file: str | Path = "<spec>") -> Path:
