@@ -12,4 +12,5 @@ workers: 2
 warmup_epochs: 1.0
 close_mosaic: 1
 name: quickstart
-exist_ok: true
+exist_ok: true # rerunning reuses runs/train/quickstart (the README's uad-val path); the old results.csv
+# is kept as results.prev-N.csv, and a second run while one is going is refused (one owner per folder)

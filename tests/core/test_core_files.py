@@ -81,3 +81,67 @@ def test_parent_folders_are_created_and_other_modes_refused(tmp_path):
             with atomic_write(tmp_path / "bad", mode):
                 pass
     assert not (tmp_path / "bad").exists()
+
+
+# ---------------------------------------------------------------- run folders: one owner, orphans, set aside
+def test_a_run_lock_refuses_a_second_owner_naming_the_folder_and_the_pid(tmp_path):
+    from uadlib.core.files import RunDirLocked, RunLock
+
+    with RunLock(tmp_path / "run") as lock:
+        assert lock.held and (tmp_path / "run" / ".lock").read_text().strip() == str(os.getpid())
+        with pytest.raises(RunDirLocked, match=rf"{tmp_path / 'run'} is in use by another run \(pid {os.getpid()}\)"):
+            RunLock(tmp_path / "run")
+    assert not lock.held
+    RunLock(tmp_path / "run").release()  # free once released
+
+
+def test_a_run_lock_is_released_by_an_exception_and_by_the_owners_death(tmp_path):
+    import subprocess
+    import sys
+
+    from uadlib.core.files import RunDirLocked, RunLock
+
+    with pytest.raises(KeyError), RunLock(tmp_path / "run"):
+        raise KeyError("boom")
+    RunLock(tmp_path / "run").release()
+    code = ("import sys, time; from uadlib.core.files import RunLock; lock = RunLock(sys.argv[1]); "
+            "print('locked', flush=True); time.sleep(60)")
+    proc = subprocess.Popen([sys.executable, "-c", code, str(tmp_path / "run")], stdout=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout is not None and proc.stdout.readline().strip() == "locked"
+        with pytest.raises(RunDirLocked, match=f"pid {proc.pid}"):
+            RunLock(tmp_path / "run")
+    finally:
+        proc.kill()  # SIGKILL: the process cannot clean up, the kernel drops its lock
+        proc.wait()
+    RunLock(tmp_path / "run").release()  # a stale lock file never blocks
+
+
+def test_orphaned_temporary_files_are_removed_and_nothing_else(tmp_path):
+    from uadlib.core.files import remove_orphan_temps
+
+    target = tmp_path / "last.pt"
+    with pytest.raises(RuntimeError), atomic_write(target) as f:
+        f.write(b"x")
+        orphan = _temps(target)[0]
+        os.link(orphan, tmp_path / ".last.pt.killed1.tmp")  # what a killed writer leaves
+        raise RuntimeError
+    others = [tmp_path / "notes.tmp", tmp_path / ".hidden", tmp_path / "last.pt.tmp"]
+    for p in others:
+        p.write_text("keep")
+    assert remove_orphan_temps(tmp_path) == [tmp_path / ".last.pt.killed1.tmp"]
+    assert all(p.exists() for p in others)
+    assert remove_orphan_temps(tmp_path / "missing") == []
+
+
+def test_set_aside_keeps_every_previous_file(tmp_path):
+    from uadlib.core.files import set_aside
+
+    log = tmp_path / "results.csv"
+    assert set_aside(log) is None
+    for text in ("first", "second"):
+        log.write_text(text)
+        set_aside(log)
+    assert not log.exists()
+    assert (tmp_path / "results.prev-1.csv").read_text() == "first"
+    assert (tmp_path / "results.prev-2.csv").read_text() == "second"

@@ -172,9 +172,7 @@ def test_cli_overrides_and_errors(data, tmp_path, capsys):
     assert cli_main([str(recipe), "name=cli", "lr0=2e-3", "optimizer=adamw"]) == 0
     args = yaml.safe_load((tmp_path / "runs" / "cli" / "args.yaml").read_text())
     assert args["lr0"] == 2e-3 and args["optimizer"] == "AdamW"
-    with pytest.raises(SystemExit) as e:
-        cli_main([str(recipe), "epoch=3"])
-    assert e.value.code == 2 and "did you mean 'epochs'" in capsys.readouterr().err
+    assert cli_main([str(recipe), "epoch=3"]) == 2 and "did you mean 'epochs'" in capsys.readouterr().err
     assert cli_main(["--defaults"]) == 0 and "lr0: 0.01" in capsys.readouterr().out
 
 

@@ -45,6 +45,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if ns.defaults:
         print(dump_config(DEFAULTS), end="")
         return 0
+    from uadlib.core.files import RunDirLocked
+
     try:
         overrides = parse_overrides(items)
         if ns.resume:
@@ -53,9 +55,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             trainer = Trainer.resume(ns.resume, overrides)
         else:
             trainer = Trainer(recipe, overrides)
+        if trainer.finished:
+            trainer.fit()  # says the run is complete; nothing is trained or validated again
+            return 0
         run_dir = trainer.fit()
-    except (TrainConfigError, ConfigError, DatasetYAMLError, FileNotFoundError) as e:
-        parser.error(str(e))
+    except (TrainConfigError, ConfigError, DatasetYAMLError, FileNotFoundError, RunDirLocked) as e:
+        print(f"uad-train: error: {one_line(e)}", file=sys.stderr)
+        return 2
     except NonFiniteLossError as e:
         print(f"uad-train: {e}", file=sys.stderr)
         return 1
@@ -63,6 +69,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"results saved to {run_dir}")
     return 0
 
+
+def one_line(error: BaseException, limit: int = 600) -> str:
+    """An error message on one line: its first line, then the gist of the rest (a data report ...)."""
+    lines = [ln.strip() for ln in str(error).splitlines() if ln.strip()] or [type(error).__name__]
+    text = lines[0] + (" (" + "; ".join(lines[1:4]) + ("; ..." if len(lines) > 4 else "") + ")" if len(lines) > 1
+                       else "")
+    return text if len(text) <= limit else text[:limit - 3] + "..."
 
 if __name__ == "__main__":  # torchrun -m uadlib.cli.train ... and python -m uadlib.cli.train ...
     sys.exit(main())

@@ -66,11 +66,48 @@ def _default_imgsz(model, train_args: dict | None) -> int:
     return int((train_args or {}).get("imgsz") or 640)
 
 
+def _check_args(args: argparse.Namespace) -> str | None:
+    """The first option out of range, as a one-line message (None when all are usable)."""
+    checks = [("--batch", args.batch, args.batch >= 1, "an integer >= 1"),
+              ("--conf", args.conf, 0.0 <= args.conf <= 1.0, "a number in [0, 1]"),
+              ("--iou", args.iou, 0.0 <= args.iou <= 1.0, "a number in [0, 1]"),
+              ("--max-det", args.max_det, args.max_det >= 1, "an integer >= 1"),
+              ("--workers", args.workers, args.workers >= 0, "an integer >= 0"),
+              ("--imgsz", args.imgsz, args.imgsz is None or args.imgsz >= 32, "an integer >= 32")]
+    for flag, value, ok, expected in checks:
+        if not ok:
+            return f"{flag}: expected {expected}, got {value}"
+    return None
+
+
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
+    problem = _check_args(args)
+    if problem:
+        print(f"uad-val: {problem}", file=sys.stderr)
+        return 2
     # lazy: the torch-backed library loads after parsing (see _load)
+    from uadlib.engine.distributed import select_device
+
+    try:
+        select_device(args.device)
+    except ValueError as e:
+        print(f"uad-val: --device: {e}", file=sys.stderr)
+        return 2
+    try:
+        return _run(args)
+    except (FileNotFoundError, ValueError, KeyError) as e:  # unusable data found while loading (no usable image ...)
+        from uadlib.cli.train import one_line
+
+        print(f"uad-val: {one_line(e)}", file=sys.stderr)
+        return 2
+
+
+def _run(args: argparse.Namespace) -> int:
     from uadlib.core.files import increment_path
     from uadlib.data import YOLODataset, build_dataloader
+    from uadlib.engine.checkpoints import load_error_text
+    from uadlib.engine.config import round_imgsz
     from uadlib.engine.data_setup import eval_dataset
     from uadlib.engine.validator import ClassCountMismatch, check_class_count, validate
 
@@ -84,13 +121,18 @@ def main(argv: list[str] | None = None) -> int:
         print(f"uad-val: {e} ({', '.join(data['names'])}); {hint}", file=sys.stderr)
         return 2
     except (FileNotFoundError, ValueError, KeyError) as e:
-        print(f"uad-val: {e}", file=sys.stderr)
+        print(f"uad-val: {load_error_text(e)}", file=sys.stderr)
         return 2
     images = data.get(args.split)
     if not images:
         print(f"uad-val: {data['yaml_file']}: split {args.split!r} is empty or missing", file=sys.stderr)
         return 2
     imgsz = args.imgsz or _default_imgsz(model, train_args)
+    stride = getattr(model, "stride", None)
+    if stride is not None and not getattr(model, "imgsz", None):  # an ONNX file's size is fixed
+        imgsz, note = round_imgsz(imgsz, int(max(float(s) for s in stride)), "--imgsz")
+        if note:
+            print(f"uad-val: warning: {note}", file=sys.stderr)
     task = getattr(model, "task", "detect")
     dataset = YOLODataset(images, imgsz=imgsz, task=task, augment=False,
                           nc=None if data["single_cls"] else data["nc"], single_cls=data["single_cls"],
@@ -100,12 +142,16 @@ def main(argv: list[str] | None = None) -> int:
     single = " as one class" if data["single_cls"] else ""
     print(f"uad-val: {args.model} on {data['yaml_file']} ({args.split}, {len(dataset)} images{single}), "
           f"imgsz {imgsz}")
-    validate(model, loader, names=data["names"], conf=args.conf, iou=args.iou, max_det=args.max_det,
-             device=args.device, save_dir=save_dir, plots=not args.no_plots, save_json=args.save_json,
-             obb=task == "obb", progress=True, single_cls=data["single_cls"])
+    try:
+        validate(model, loader, names=data["names"], conf=args.conf, iou=args.iou, max_det=args.max_det,
+                 device=args.device, save_dir=save_dir, plots=not args.no_plots, save_json=args.save_json,
+                 obb=task == "obb", progress=True, single_cls=data["single_cls"])
+    except BaseException:
+        if save_dir.is_dir() and not any(save_dir.iterdir()):
+            save_dir.rmdir()  # a failed validation leaves no empty run folder behind
+        raise
     print(f"Results saved to {save_dir}")
     return 0
-
 
 if __name__ == "__main__":
     raise SystemExit(main())

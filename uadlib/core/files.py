@@ -71,3 +71,92 @@ def atomic_write(path: str | os.PathLike, mode: str = "wb", *, fsync: bool = Tru
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+class RunDirLocked(RuntimeError):
+    """Another process owns the run folder (holds its lock file)."""
+
+
+LOCK_NAME = ".lock"
+
+
+class RunLock:
+    """Exclusive ownership of a run folder for one run's lifetime: ``fcntl.flock`` on ``FOLDER/.lock``.
+
+    The lock file holds the owner's pid. The operating system releases the lock when the process
+    ends, however it ends (a kill -9 included), so a stale lock file never blocks a later run.
+    ``RunLock(folder)`` takes the lock or raises :class:`RunDirLocked` naming the folder and the
+    owner's pid; :meth:`release` (or leaving its ``with`` block) gives it up. Where ``fcntl`` does
+    not exist (Windows) the lock is advisory only: taken, never refused.
+    """
+
+    def __init__(self, folder: str | os.PathLike):
+        self.folder = Path(folder)
+        self.path = self.folder / LOCK_NAME
+        self.folder.mkdir(parents=True, exist_ok=True)
+        self._fd: int | None = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            import fcntl
+        except ImportError:  # pragma: no cover - no flock on this platform
+            fcntl = None  # type: ignore[assignment]
+        if fcntl is not None:
+            try:
+                fcntl.flock(self._fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                owner = os.pread(self._fd, 32, 0).decode("ascii", "replace").strip() or "unknown"
+                os.close(self._fd)
+                self._fd = None
+                raise RunDirLocked(f"{self.folder} is in use by another run (pid {owner}); wait for it to end, "
+                                   "or choose another name (or exist_ok=false)") from None
+        os.ftruncate(self._fd, 0)
+        os.pwrite(self._fd, f"{os.getpid()}\n".encode(), 0)
+
+    @property
+    def held(self) -> bool:
+        return self._fd is not None
+
+    def release(self) -> None:
+        """Give the folder up (the lock file stays: removing it would race with a new owner)."""
+        if self._fd is not None:
+            os.close(self._fd)  # closing the descriptor releases the flock
+            self._fd = None
+
+    def __enter__(self) -> RunLock:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.release()
+
+    def __del__(self) -> None:
+        self.release()
+
+
+def remove_orphan_temps(folder: str | os.PathLike) -> list[Path]:
+    """Remove the temporary files a killed :func:`atomic_write` left in ``folder`` (``.NAME.XXXX.tmp``).
+
+    Only safe while no other process writes there: call it holding the folder's :class:`RunLock`.
+    Returns the removed paths.
+    """
+    folder = Path(folder)
+    if not folder.is_dir():
+        return []
+    removed = []
+    for p in folder.glob(f".*{TEMP_SUFFIX}"):
+        if p.is_file() and p.name.count(".") >= 3:  # .NAME.XXXX.tmp (NAME may hold dots itself)
+            p.unlink(missing_ok=True)
+            removed.append(p)
+    return removed
+
+
+def set_aside(path: str | os.PathLike, tag: str = "prev") -> Path | None:
+    """Rename an existing ``NAME.EXT`` to the first free ``NAME.TAG-N.EXT`` (N = 1, 2 ...); returns it, or None."""
+    path = Path(path)
+    if not path.exists():
+        return None
+    n = 1
+    while True:
+        target = path.with_name(f"{path.stem}.{tag}-{n}{path.suffix}")
+        if not target.exists():
+            os.replace(path, target)
+            return target
+        n += 1

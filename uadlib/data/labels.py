@@ -163,7 +163,8 @@ def read_label_file(path: str | Path, task: str = "detect", nc: int | None = Non
     """
     width = 5 if task == "detect" else 9
     try:
-        text = Path(path).read_text(encoding="utf-8", errors="replace")
+        # utf-8-sig: a byte-order mark (some Windows editors write one) is not part of the first class id
+        text = Path(path).read_text(encoding="utf-8-sig", errors="replace")
     except FileNotFoundError:
         return np.zeros((0, width), np.float32), [("missing_label", "background image")]
     except OSError as err:

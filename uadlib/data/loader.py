@@ -5,17 +5,25 @@ from __future__ import annotations
 import os
 import random
 
+import cv2
 import numpy as np
 import torch
 from torch.utils.data import DataLoader, Dataset, Sampler, get_worker_info
 
 
 def _seed_worker(worker_id: int) -> None:
-    """Seed Python, numpy and the dataset's RNG from the worker's torch seed.
+    """Run single-threaded, and seed Python, numpy and the dataset's RNG from the worker's torch seed.
+
+    A worker is one of several processes loading in parallel: intra-op threads of its own (torch's
+    and OpenCV's, each as many as the machine has cores by default) only oversubscribe the cores.
+    OpenCV gets 0 ("run sequentially"), not 1: with its pthreads backend, 1 rebuilds the thread
+    pool the fork inherited half-dead, which can deadlock the worker.
 
     torch gives each worker ``base_seed + worker_id`` with ``base_seed`` drawn from the loader's
     generator, so a fixed loader seed fixes every worker's augmentation stream.
     """
+    torch.set_num_threads(1)
+    cv2.setNumThreads(0)
     seed = torch.initial_seed() % 2**32
     random.seed(seed)
     np.random.seed(seed)

@@ -7,6 +7,7 @@ kind (``PROBLEM_KINDS``), recorded here, and summarised once when the dataset is
 from __future__ import annotations
 
 import json
+import re
 from dataclasses import dataclass, field
 
 # kind -> what was done about it (the rule; docs/data.md explains each)
@@ -58,12 +59,41 @@ class DatasetReport:
         for kind, entries in other.problems.items():
             self.problems.setdefault(kind, []).extend(entries)
 
+    def classes_beyond(self) -> tuple[int, int] | None:
+        """``(count, highest id)`` of the label lines dropped for a class id >= nc, or None.
+
+        Many of them mean the labels and the dataset YAML's ``names`` disagree (a YAML for
+        another label set, or classes left out of ``names``).
+        """
+        ids = []
+        for entry in self.problems.get("bad_class", []):
+            m = re.search(r"class (\S+) \(nc=(\d+)\)", entry)
+            if m:
+                try:
+                    c = float(m.group(1))
+                except ValueError:
+                    continue
+                if c.is_integer() and c >= int(m.group(2)):
+                    ids.append(int(c))
+        return (len(ids), max(ids)) if ids else None
+
+    def classes_beyond_message(self) -> str | None:
+        beyond = self.classes_beyond()
+        if beyond is None:
+            return None
+        n, top = beyond
+        return (f"{self.name}: {n} label line(s) have a class id beyond the dataset YAML's names (highest id {top}); "
+                "they are dropped: do the labels and the YAML's names agree?")
+
     def summary(self, note: str = "") -> str:
         """A human-readable summary: totals, then each problem kind with its rule and files."""
         lines = [
             f"{self.name}: {self.n_images} images, {self.n_valid} usable, {self.n_boxes} boxes"
             + ("" if self.counts else ", no problems found") + (f" ({note})" if note else "")
         ]
+        mismatch = self.classes_beyond_message()
+        if mismatch:
+            lines.append(f"  warning: {mismatch}")
         for kind in PROBLEM_KINDS:
             entries = self.problems.get(kind)
             if not entries:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import warnings
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -95,7 +96,9 @@ def scan_dataset(im_files, task: str = "detect", nc: int | None = None, name: st
     if not im_files:
         raise ValueError(f"{name}: no images given")
     if not use_cache:
-        return (*scan_images(im_files, task, nc, name), False)
+        records, report = scan_images(im_files, task, nc, name)
+        _warn_class_mismatch(report)
+        return records, report, False
     label_files = [str(f) for f in img2label_paths(im_files)]
     path = cache_path(label_files)
     key = files_hash(im_files, label_files, task, nc)
@@ -103,8 +106,17 @@ def scan_dataset(im_files, task: str = "detect", nc: int | None = None, name: st
     if cached is not None:
         records, report = cached
         report.name = name
+        _warn_class_mismatch(report)
         return records, report, True
     records, report = scan_images(im_files, task, nc, name)
     if Path(path).parent.is_dir():
         save_cache(path, key, records, report)
+    _warn_class_mismatch(report)
     return records, report, False
+
+
+def _warn_class_mismatch(report: DatasetReport) -> None:
+    """One warning per scan when labels name classes beyond ``nc`` (not one per dropped line)."""
+    message = report.classes_beyond_message()
+    if message:
+        warnings.warn(message, UserWarning, stacklevel=3)

@@ -64,10 +64,55 @@ def find_last(run: str | os.PathLike) -> Path:
 
 
 def read_resume(run: str | os.PathLike) -> tuple[dict, Path]:
-    """The checkpoint to resume from and the run directory it belongs to."""
+    """The checkpoint to resume from and the run directory it belongs to.
+
+    An unreadable checkpoint raises ValueError in one line naming the file, why, and a readable
+    alternative in its folder when there is one (:func:`resumable_alternative`).
+    """
     path = find_last(run)
-    ckpt = read_checkpoint(path)
-    if "train_state" not in ckpt:
-        raise ValueError(f"{path}: has no train_state (not written by the trainer, or stripped); cannot resume")
+    try:
+        ckpt = read_checkpoint(path)
+        if "train_state" not in ckpt:
+            raise ValueError(f"{path}: has no train_state (not written by the trainer, or stripped)")
+    except ValueError as e:
+        why = load_error_text(e)
+        alt = resumable_alternative(path)
+        hint = (f"; {alt[0]} is intact (epoch {alt[1] + 1}): uad-train --resume {alt[0]}" if alt
+                else "; no other readable checkpoint in its folder")
+        raise ValueError(f"cannot resume: {why}{hint}") from None
     run_dir = path.parent.parent if path.parent.name == "weights" else path.parent
     return ckpt, run_dir
+
+
+def load_error_text(error: BaseException) -> str:
+    """A load error in one line, without torch's advice to load with ``weights_only=False`` (never
+    done here: that runs code from the file)."""
+    text = str(error).splitlines()[0] if str(error) else type(error).__name__
+    cut = text.find("Weights only load failed")
+    if cut >= 0:
+        text = text[:cut] + "refused by torch.load(weights_only=True): not only tensors and plain data"
+    elif len(text) > 200:  # torch's messages run on with advice; the first sentence says what is wrong
+        end = text.find(". ", text.find("("))
+        text = text[:end if 0 < end < 200 else 197] + "..."
+    text += ")" * (text.count("(") - text.count(")"))
+    return text
+
+
+def resumable_alternative(bad: str | os.PathLike) -> tuple[Path, int] | None:
+    """A readable checkpoint with a training state beside ``bad``: the newest epoch among best.pt,
+    last.pt and epochN.pt; ``(path, epoch)`` or None."""
+    bad = Path(bad)
+    found: list[tuple[int, Path]] = []
+    for cand in sorted(bad.parent.glob("*.pt")):
+        if cand.resolve() == bad.resolve():
+            continue
+        try:
+            ckpt = read_checkpoint(cand)
+        except (ValueError, FileNotFoundError):
+            continue
+        if "train_state" in ckpt:
+            found.append((int(ckpt["train_state"]["epoch"]), cand))
+    if not found:
+        return None
+    epoch, path = max(found, key=lambda t: (t[0], t[1].name == "last.pt", t[1].name == "best.pt"))
+    return path, epoch

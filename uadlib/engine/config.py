@@ -94,6 +94,8 @@ GROUPS: dict[str, list[tuple[str, Any, Callable[[Any], str | None], str]]] = {
         ("single_cls", False, _bool, "train every class as one (paper 000's single 'obstacle' class)"),
         ("cache_images", False, _bool, "keep resized training images in memory"),
         ("workers", 8, _num(0, integer=True), "data-loading worker processes per rank (capped by the CPU count)"),
+        ("threads", None, _num(1, integer=True, optional=True),
+         "intra-op threads of each training process (null: automatic, from the cores it may use)"),
     ],
     "optimisation": [
         ("epochs", 300, _num(1, integer=True), "training epochs"),
@@ -155,12 +157,12 @@ GROUPS: dict[str, list[tuple[str, Any, Callable[[Any], str | None], str]]] = {
 
 DEFAULTS: dict[str, Any] = {k: v for rows in GROUPS.values() for k, v, _, _ in rows}
 _CHECKS = {k: c for rows in GROUPS.values() for k, _, c, _ in rows}
-INT_KEYS = ("imgsz", "workers", "epochs", "batch", "nbs", "nan_abort", "topk", "close_mosaic", "max_det", "patience",
-            "seed", "save_period", "log_interval")
+INT_KEYS = ("imgsz", "workers", "threads", "epochs", "batch", "nbs", "nan_abort", "topk", "close_mosaic", "max_det",
+            "patience", "seed", "save_period", "log_interval")
 # string keys whose values YAML may read as numbers (device=0, name=2) are taken as strings
 STR_KEYS = ("model", "weights", "data", "iou_type", "optimizer", "project", "name", "device")
 # keys a resumed run may change: they do not affect the numbers it computes
-RESUME_OVERRIDABLE = ("device", "workers", "progress", "verbose", "plots", "log_interval", "save_period")
+RESUME_OVERRIDABLE = ("device", "workers", "threads", "progress", "verbose", "plots", "log_interval", "save_period")
 
 
 def suggest(key: str, known: Iterable[str]) -> str:
@@ -286,3 +288,17 @@ def resolve_config(cfg: Mapping[str, Any] | str | os.PathLike | None = None,
 def dump_config(cfg: Mapping[str, Any]) -> str:
     """The config as YAML, in the documented key order."""
     return yaml.safe_dump({k: cfg[k] for k in DEFAULTS if k in cfg}, sort_keys=False)
+
+
+def round_imgsz(imgsz: int, stride: int, what: str = "imgsz") -> tuple[int, str | None]:
+    """``imgsz`` rounded up to a multiple of the model's largest ``stride``, and a note when it changed.
+
+    A size that is not a multiple makes the neck's upsampled maps one cell off the backbone's (the
+    concatenation fails); the YOLO tools round it up, and so does uadlib.
+    """
+    stride = max(1, int(stride))
+    rounded = -(-int(imgsz) // stride) * stride
+    if rounded == imgsz:
+        return int(imgsz), None
+    return rounded, (f"{what} {imgsz} is not a multiple of the model's largest stride {stride}; "
+                     f"using {rounded}")

@@ -10,6 +10,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+import torch
 from torch.utils.data import DataLoader
 
 from uadlib.core.resources import shipped_file, shipped_names
@@ -140,3 +141,34 @@ def worker_count(requested: int, ctx: DistContext, batch_per_rank: int) -> int:
     """Workers per rank: as requested, but no more than this rank's share of CPUs or its batch size."""
     cpus = max(1, (os.cpu_count() or 1) // ctx.world_size)
     return max(0, min(int(requested), cpus, batch_per_rank))
+
+
+def usable_cores() -> int:
+    """The cores this process may run on (its CPU affinity where the platform tells it, else the CPU count)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):  # pragma: no cover - no sched_getaffinity (macOS, Windows)
+        return os.cpu_count() or 1
+
+
+def thread_count(requested: int | None, world_size: int = 1, cores: int | None = None,
+                 load: float | None = None, current: int | None = None) -> tuple[int, str]:
+    """Intra-op threads for a training process and why: ``(n, reason)``.
+
+    ``requested`` (the ``threads`` key) wins; automatic (None): this rank's share of the usable
+    cores, less the cores the 1-minute load average says other processes keep busy, never above
+    ``current`` (torch's own setting, which ``OMP_NUM_THREADS`` fixes), at least 1.
+    """
+    if requested is not None:
+        return max(1, int(requested)), "threads key"
+    cores = usable_cores() if cores is None else cores
+    if load is None:
+        try:
+            load = os.getloadavg()[0]
+        except (AttributeError, OSError):  # pragma: no cover - no load average (Windows)
+            load = 0.0
+    current = torch.get_num_threads() if current is None else current
+    share = max(1, cores // max(1, world_size))
+    idle = max(1, cores - int(round(load)))
+    n = max(1, min(share, idle, current))
+    return n, f"automatic: {cores} usable cores, load {load:.1f}, world size {world_size}"

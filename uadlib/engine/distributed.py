@@ -46,9 +46,14 @@ def select_device(device: str | None, local_rank: int = 0) -> torch.device:
         return torch.device("cpu")
     if text.isdigit():
         text = f"cuda:{text}"
-    dev = torch.device(text)
+    try:
+        dev = torch.device(text)
+    except RuntimeError:
+        raise ValueError(f"device {device!r}: not a device (expected cpu, 0, cuda:0 ...)") from None
     if dev.type == "cuda" and not torch.cuda.is_available():
         raise ValueError(f"device {device!r} requested but CUDA is not available (use device=cpu)")
+    if dev.type == "cuda" and dev.index is not None and dev.index >= torch.cuda.device_count():
+        raise ValueError(f"device {device!r} requested but only {torch.cuda.device_count()} CUDA device(s) exist")
     return dev
 
 

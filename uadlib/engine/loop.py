@@ -5,8 +5,9 @@ nothing of the trainer, so it can be driven on its own (tests, notebooks, other 
 
 Host-device synchronisation is kept to what a step needs: losses are accumulated as tensors on
 the device and read (``.tolist()``) once per ``log_interval`` batches for the progress bar and
-once at the end of the epoch; the one per-step sync is the non-finite guard's decision whether to
-apply the optimizer step (the AMP grad scaler makes the same sync anyway).
+once at the end of the epoch; the per-step syncs are the non-finite guard's decisions whether to
+apply the optimizer step (the AMP grad scaler makes the same sync anyway) and whether its result
+is finite (else it is undone from a snapshot of the parameters and optimizer state).
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from tqdm import tqdm
 
 from uadlib.engine.distributed import DistContext, any_rank
 from uadlib.engine.ema import ModelEMA
-from uadlib.engine.guard import NonFiniteGuard
+from uadlib.engine.guard import NonFiniteGuard, StepSnapshot, all_finite_tensors
 from uadlib.engine.optim import accumulation_steps, apply_warmup, set_epoch_lr, warmup_iterations
 
 
@@ -97,6 +98,9 @@ class EpochLoop:
         self.p, self.s = parts, settings
         self.params = [p for p in parts.model.parameters() if p.requires_grad]
         self.amp = parts.scaler is not None
+        # the state at the start of this accumulation window and of the one before (see _step)
+        self.snapshot, self.previous = StepSnapshot(), StepSnapshot()
+        self.stepped = False  # the last window applied a step (undone too if the next window's loss is bad)
 
     def _close_mosaic(self, epoch: int) -> None:
         p, s = self.p, self.s
@@ -122,6 +126,7 @@ class EpochLoop:
         n_good = torch.zeros((), device=dev)
         window_bad = torch.zeros((), dtype=torch.bool, device=dev)
         pending = 0
+        batch_losses: list[torch.Tensor] = []
         bar = self._bar(epoch, nb)
         for i, batch in enumerate(bar if bar is not None else p.loader):
             ni = i + nb * epoch
@@ -129,11 +134,14 @@ class EpochLoop:
             if ni < nw:
                 apply_warmup(p.optimizer, ni, nw, factor, s.warmup_bias_lr, s.warmup_momentum, s.momentum)
             step_now = pending + 1 >= accumulate or i == nb - 1
+            if pending == 0:
+                self._take_snapshot()
             loss, items = self._forward_backward(batch, sync=step_now)
             finite = torch.isfinite(loss)
             window_bad |= ~finite
             total += torch.where(finite, items, torch.zeros_like(items))
             n_good += finite
+            batch_losses.append(loss)
             pending += 1
             if step_now:  # accumulation windows end with the epoch: no gradients carry over a checkpoint
                 self._step(window_bad, epoch, i)
@@ -145,6 +153,8 @@ class EpochLoop:
                 bar.set_postfix(shown, refresh=False)
         if bar is not None:
             bar.close()
+        if batch_losses:
+            p.guard.observe(epoch, torch.stack(batch_losses).tolist())
         return (total / n_good.clamp(min=1)).tolist()
 
     def _bar(self, epoch: int, nb: int) -> tqdm | None:
@@ -186,8 +196,33 @@ class EpochLoop:
             raise RuntimeError("EpochLoop: AMP was set up with a grad scaler, but parts.scaler is now None")
         return self.p.scaler
 
+    def _tensors(self) -> list[torch.Tensor]:
+        """The tensors a snapshot covers: the model's parameters and buffers, and its average's."""
+        p = self.p
+        out = list(p.model.state_dict().values())
+        if p.ema is not None:
+            out += list(p.ema.module.state_dict().values())
+        return out
+
+    def _take_snapshot(self) -> None:
+        self.previous, self.snapshot = self.snapshot, self.previous
+        ema = self.p.ema
+        self.snapshot.take(self._tensors(), self.params, self.p.optimizer, ema_updates=ema.updates if ema else 0)
+
+    def _undo(self, snap: StepSnapshot) -> None:
+        extra = snap.restore(self._tensors(), self.params, self.p.optimizer)
+        if self.p.ema is not None:
+            self.p.ema.updates = int(extra["ema_updates"])  # type: ignore[call-overload]
+        self.stepped = False
+
     def _step(self, window_bad: torch.Tensor, epoch: int, i: int) -> None:
-        """The optimizer step, unless a loss of the window (or the gradient norm) was not finite."""
+        """The optimizer step, unless a loss of the window (or the gradient norm) was not finite.
+
+        A window with a non-finite loss is not applied, and what it changed is undone (its forward
+        passes update the BatchNorm statistics); the step just before it is undone as well (the
+        weights it made gave the non-finite loss), so the run goes back to weights that gave finite
+        losses. A step whose result is not finite is undone at once.
+        """
         p = self.p
         scaler = self._scaler()
         if scaler is not None:
@@ -196,11 +231,14 @@ class EpochLoop:
         norm = torch.nn.utils.clip_grad_norm_(self.params, max_norm)
         # with AMP the scaler handles overflow
         bad = window_bad if scaler is not None else window_bad | ~torch.isfinite(norm)
-        if bool(any_rank(p.ctx, bad)):  # the step's one host sync
+        if bool(any_rank(p.ctx, bad)):  # the step's first host sync
             p.optimizer.zero_grad(set_to_none=True)
             if scaler is not None:
                 scaler.update()
-            p.guard.bad(epoch, i)
+            undo_previous = self.stepped and self.previous.valid
+            self._undo(self.previous if undo_previous else self.snapshot)
+            p.guard.bad(epoch, i, what="non-finite loss or gradient" + (" (the step before it undone)"
+                                                                         if undo_previous else ""))
             return
         p.guard.good()
         if scaler is not None:
@@ -209,5 +247,10 @@ class EpochLoop:
         else:
             p.optimizer.step()
         p.optimizer.zero_grad(set_to_none=True)
+        if bool(any_rank(p.ctx, ~all_finite_tensors(self.params))):  # finite inputs, non-finite result: undo it
+            self._undo(self.snapshot)
+            p.guard.bad(epoch, i, what="non-finite weights after the update")
+            return
+        self.stepped = True
         if p.ema is not None:
             p.ema.update(p.model)

@@ -7,6 +7,7 @@ linear or cosine decay, gradient accumulation to a nominal batch, EMA, AMP on CU
 
 from __future__ import annotations
 
+import shutil
 import time
 import warnings
 from collections.abc import Mapping
@@ -17,20 +18,21 @@ import torch
 import torch.distributed as dist
 from torch import nn
 
-from uadlib.core.files import increment_path
+from uadlib.core.files import RunDirLocked, RunLock, increment_path, remove_orphan_temps, set_aside
 from uadlib.engine import checkpoints as ck
-from uadlib.engine.config import RESUME_OVERRIDABLE, TrainConfigError, dump_config, resolve_config
+from uadlib.engine.config import RESUME_OVERRIDABLE, TrainConfigError, dump_config, resolve_config, round_imgsz
 from uadlib.engine.criterion import build_criterion
 from uadlib.engine.data_setup import (
     build_train_loader,
     build_val_loader,
     dataset_record,
     resolve_dataset,
+    thread_count,
     worker_count,
 )
 from uadlib.engine.distributed import DistContext, barrier, broadcast, cleanup, setup_distributed
 from uadlib.engine.ema import ModelEMA, unwrap
-from uadlib.engine.guard import NonFiniteGuard
+from uadlib.engine.guard import NonFiniteGuard, NonFiniteLossError
 from uadlib.engine.loop import EpochLoop, LoopParts, LoopSettings
 from uadlib.engine.optim import build_optimizer, lr_factor
 from uadlib.engine.results import ResultsCSV, plot_results
@@ -57,6 +59,9 @@ class Trainer:
         self.start_epoch, self.best_fitness, self.best_epoch = 0, float("-inf"), -1
         self.run_dir: Path | None = None  # set by setup()
         self._built = False
+        self._lock: RunLock | None = None  # rank 0 owns the run directory while the run lasts
+        self._created: Path | None = None  # the run directory, when this run made it (removed if it never starts)
+        self._threads: tuple[int, str, int] | None = None  # (threads, why, torch's setting before)
 
     @property
     def _ctx(self) -> DistContext:
@@ -75,7 +80,10 @@ class Trainer:
     @classmethod
     def resume(cls, run: str | Path, overrides: Mapping[str, Any] | None = None) -> Trainer:
         """Continue the run in ``run`` (a run directory or its last.pt); only run-time keys may change."""
-        ckpt, run_dir = ck.read_resume(run)
+        try:
+            ckpt, run_dir = ck.read_resume(run)
+        except ValueError as e:  # an unreadable or foreign checkpoint: name it, and what else is there
+            raise TrainConfigError(str(e)) from None
         cfg = dict(ckpt["train_state"]["cfg"])
         bad = sorted(set(overrides or {}) - set(RESUME_OVERRIDABLE))
         if bad:
@@ -84,30 +92,87 @@ class Trainer:
         cfg.update(overrides or {})
         return cls(cfg, _resume=(ckpt, run_dir))
 
+    @property
+    def finished(self) -> bool:
+        """A resumed run whose checkpoint is already at its last epoch: there is nothing left to train."""
+        if self._resume is None:
+            return False
+        return int(self._resume[0]["train_state"]["epoch"]) + 1 >= int(self.cfg["epochs"])
+
     # ------------------------------------------------------------------ building
     def setup(self) -> Trainer:
+        """Build everything; a bad config value (device, data, loss keys ...) raises TrainConfigError."""
         if self._built:
             return self
+        try:
+            self._setup()
+        except (TrainConfigError, RunDirLocked):
+            self._abandon()
+            raise
+        except ValueError as e:  # a value the config check cannot see (no such device, unusable data ...)
+            self._abandon()
+            raise TrainConfigError(str(e)) from None
+        except BaseException:
+            self._abandon()
+            raise
+        self._built = True
+        return self
+
+    def _setup(self) -> None:
         cfg = self.cfg
         self.ctx = ctx = setup_distributed(cfg["device"])
         self.device, self.main = ctx.device, ctx.main
         if cfg["batch"] < ctx.world_size:
             raise TrainConfigError(f"batch {cfg['batch']} is smaller than the world size {ctx.world_size}")
         self.batch_per_rank = cfg["batch"] // ctx.world_size
+        self._set_threads()
         seed_everything(cfg["seed"] + ctx.rank)
         self.data = resolve_dataset(cfg, ctx)
         self._build_model()
+        self._check_sizes()
         workers = worker_count(cfg["workers"], ctx, self.batch_per_rank)
         self.train_set, self.sampler, self.train_loader = build_train_loader(
             self.data, cfg, ctx, self.task, self.batch_per_rank, workers)
         self.val_loader = (build_val_loader(self.data, cfg, self.task, self.batch_per_rank * 2, workers)
                            if cfg["val"] and ctx.main else None)
         self._build_optimisation()
+        if cfg["close_mosaic"] >= cfg["epochs"] and (cfg["mosaic"] or cfg["mixup"]) and self._resume is None \
+                and self.main:
+            warnings.warn(f"key 'close_mosaic': {cfg['close_mosaic']} >= epochs {cfg['epochs']}: mosaic and mixup "
+                          "are off for the whole run", UserWarning, stacklevel=3)
         self._make_run_dir()
         if self._resume is not None:
             self._load_resume_state(self._resume[0])
-        self._built = True
-        return self
+
+    def _set_threads(self) -> None:
+        n, why = thread_count(self.cfg["threads"], self._ctx.world_size)
+        self._threads = (n, why, torch.get_num_threads())
+        torch.set_num_threads(n)
+
+    def _check_sizes(self) -> None:
+        """imgsz rounded up to the model's stride (with a warning)."""
+        cfg = self.cfg
+        imgsz, note = round_imgsz(cfg["imgsz"], int(max(self.model.stride)))
+        if note:
+            if self.main:
+                warnings.warn(f"key 'imgsz': {note}", UserWarning, stacklevel=3)
+            cfg["imgsz"] = imgsz
+
+    def _abandon(self) -> None:
+        """After a failed setup: remove the run directory this run made (nothing of it is worth keeping), unlock."""
+        made = self._created
+        if made is not None and not (made / "results.csv").exists() and not any((made / "weights").glob("*.pt")):
+            shutil.rmtree(made, ignore_errors=True)
+        self._created = None
+        self._release()
+
+    def _release(self) -> None:
+        if self._lock is not None:
+            self._lock.release()
+            self._lock = None
+        if self._threads is not None:
+            torch.set_num_threads(self._threads[2])
+            self._threads = None
 
     def _build_model(self) -> None:
         cfg, d = self.cfg, self.data
@@ -141,17 +206,44 @@ class Trainer:
             self.train_model = nn.parallel.DistributedDataParallel(self.model, device_ids=ids)
 
     def _make_run_dir(self) -> None:
-        if self._resume is not None:
-            self.run_dir = self._resume[1]
-        elif self.main:
-            self.run_dir = increment_path(Path(self.cfg["project"]) / self.cfg["name"], self.cfg["exist_ok"])
-        self.run_dir = run_dir = Path(broadcast(self._ctx, str(self.run_dir) if self.run_dir else None))
+        """Make (or reuse) the run directory and own it: rank 0 holds its lock for the run's lifetime.
+
+        A second run into a directory in use is refused (:class:`RunDirLocked`). A fresh run into an
+        existing directory (``exist_ok``) keeps the old results.csv aside as ``results.prev-N.csv``;
+        temporary files of a killed checkpoint write are removed.
+        """
+        error = None
+        if self.main:
+            try:
+                self._own_run_dir()
+            except RunDirLocked as e:
+                error = str(e)
+        run_dir_or_error = broadcast(self._ctx, (str(self.run_dir) if self.run_dir else None, error))
+        if run_dir_or_error[1]:
+            raise RunDirLocked(run_dir_or_error[1])
+        self.run_dir = run_dir = Path(run_dir_or_error[0])
         self.wdir = run_dir / "weights"
         if self.main:
             self.wdir.mkdir(parents=True, exist_ok=True)
+            for folder in (run_dir, self.wdir):
+                remove_orphan_temps(folder)
             (run_dir / "args.yaml").write_text(dump_config(self.cfg))
             keep = self._resume[0]["train_state"]["epoch"] + 1 if self._resume else None
+            if keep is None:
+                set_aside(run_dir / "results.csv")  # a fresh run never appends to another run's log
             self.csv = ResultsCSV(run_dir / "results.csv", keep_until=keep)
+
+    def _own_run_dir(self) -> None:
+        if self._resume is not None:
+            self.run_dir = self._resume[1]
+            self._lock = RunLock(self.run_dir)
+            return
+        target = Path(self.cfg["project"]) / self.cfg["name"]
+        existed = self.cfg["exist_ok"] and target.is_dir()
+        self.run_dir = increment_path(target, self.cfg["exist_ok"])
+        self._lock = RunLock(self.run_dir)  # raises before anything here counts as this run's
+        if not existed:
+            self._created = self.run_dir
 
     def _load_resume_state(self, ckpt: dict) -> None:
         st = ckpt["train_state"]
@@ -168,22 +260,45 @@ class Trainer:
     # ------------------------------------------------------------------ training
     def fit(self) -> Path:
         """Train (or continue) to ``epochs``; returns the run directory."""
+        if self.finished:  # nothing to train; validating again would only repeat the last results
+            if self.cfg["verbose"]:
+                epochs = self.cfg["epochs"]
+                print(f"{self._resume[1]} is complete ({epochs}/{epochs} epochs); nothing to resume")  # type: ignore[index]
+            self.run_dir = self._resume[1]  # type: ignore[index]
+            return self.run_dir
         with deterministic_mode(self.cfg["deterministic"]):
             try:
                 self.setup()
+                self._created = None  # the run started: its directory is kept whatever happens now
                 self._restore_rng()
                 self._log_start()
                 loop = self.epoch_loop()
                 for epoch in range(self.start_epoch, self.cfg["epochs"]):
                     t0 = time.perf_counter()
-                    losses = loop.run(epoch)
+                    try:
+                        losses = loop.run(epoch)
+                    except NonFiniteLossError as e:
+                        raise NonFiniteLossError(f"{e} {self._checkpoint_note()}") from None
                     if self._end_epoch(epoch, losses, t0, time.perf_counter() - t0):
                         break
                 self._finish()
             finally:
+                self._release()
                 if self.ctx is not None:
                     cleanup(self.ctx)
         return self._run_dir
+
+    def _checkpoint_note(self) -> str:
+        """What the run directory holds now, in words (for an abort message)."""
+        last = self.wdir / "last.pt"
+        if not last.is_file():
+            return f"No checkpoint was written yet ({self.wdir} is empty)."
+        note = f"{last} holds the weights of the last finished epoch"
+        try:
+            note += f" (epoch {int(ck.read_checkpoint(last)['epoch']) + 1})"
+        except (ValueError, KeyError, FileNotFoundError):
+            pass
+        return note + "."
 
     def epoch_loop(self) -> EpochLoop:
         """The epoch loop over the parts built by :meth:`setup` (as they are now: tests swap some)."""
@@ -262,8 +377,10 @@ class Trainer:
         # the average is a deep copy of self.model, so a DetectionModel too
         final = cast(DetectionModel, self.ema.module) if self.ema is not None else self.model
         if not (all_finite(final.state_dict()) and all_finite(state["model"])):
-            warnings.warn(f"epoch {epoch + 1}: the weights are not finite; not saving them (last.pt keeps the "
-                          "previous epoch)", RuntimeWarning, stacklevel=2)
+            kept = ("last.pt keeps the previous epoch" if (self.wdir / "last.pt").is_file()
+                    else "no checkpoint was written yet")
+            warnings.warn(f"epoch {epoch + 1}: the weights are not finite; not saving them ({kept})",
+                          RuntimeWarning, stacklevel=2)
             return
         final.names = list(self.data["names"])
         ckpt = checkpoint_dict(final, epoch=epoch, best_fitness=self.best_fitness, metrics=ck.scalar_metrics(metrics),
@@ -281,9 +398,10 @@ class Trainer:
         if not (self.main and self.cfg["verbose"]):
             return
         n_params = sum(p.numel() for p in self.model.parameters())
+        threads = f", {self._threads[0]} threads ({self._threads[1]})" if self._threads else ""
         print(f"uad-train: {self.cfg['model']} ({n_params:,} parameters, {self.task}, nc={self.data['nc']}) on "
               f"{self.data['yaml_file']} ({len(self.train_set)} training images), {self.device}, "
-              f"world size {self._ctx.world_size}, batch {self.cfg['batch']} (nominal {self.cfg['nbs']})")
+              f"world size {self._ctx.world_size}, batch {self.cfg['batch']} (nominal {self.cfg['nbs']}){threads}")
         start = f"resuming at epoch {self.start_epoch + 1}" if self.start_epoch else "starting"
         print(f"{start}; {self.cfg['epochs']} epochs; results in {self.run_dir}")
 
@@ -317,7 +435,13 @@ def load_pretrained(model: nn.Module, path: str | Path, verbose: bool = True) ->
     ``path`` is a uadlib checkpoint or a state dict of other YOLOv8 code, bare, nested or with
     wrapper prefixes (:func:`uadlib.models.checkpoint.read_state_dict`).
     """
-    state = read_state_dict(path)
+    try:
+        state = read_state_dict(path)
+    except FileNotFoundError:
+        raise
+    except Exception as e:  # torch raises several types for corrupt or foreign files
+        why = ck.load_error_text(e)
+        raise TrainConfigError(f"key 'weights': {why if str(path) in why else f'{path}: {why}'}") from None
     own = model.state_dict()
     matched = {k: v for k, v in state.items() if k in own and isinstance(v, torch.Tensor) and v.shape == own[k].shape}
     if not matched:
