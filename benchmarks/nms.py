@@ -1,4 +1,5 @@
-"""Vectorised greedy NMS against a per-box greedy loop, side by side in one run.
+"""Vectorised greedy NMS against a per-box greedy loop, side by side in one run: the torch NMS of
+``uadlib.ops`` (training side) and the numpy NMS of ``uadlib.runtime`` (deployment side).
 
     python benchmarks/nms.py [--sizes 100 1000 5000] [--repeats 5] [--rotated] [--threads 1]
 
@@ -6,7 +7,7 @@ Two inputs per size N: "clustered" (N candidates jittered around N / 25 objects,
 detector's raw output, where most boxes are suppressed) and "uniform" (independent random boxes,
 where most are kept, the hard case for any greedy NMS). The baseline is the textbook loop: visit
 boxes in score order, skip suppressed ones, compute one IoU row against all later boxes per kept
-box. Both produce identical indices (checked); the reported time is the median of the repeats.
+box. All produce identical indices (checked); the reported time is the median of the repeats.
 Torch runs single-threaded by default (``--threads``) so that the figure does not depend on how
 busy the other cores are.
 """
@@ -23,6 +24,8 @@ from uadlib.ops.boxes import box_iou
 from uadlib.ops.nms import nms, rotated_nms
 from uadlib.ops.obb import pairwise_probiou
 from uadlib.ops.polygon import pairwise_polygon_iou
+from uadlib.runtime import nms as numpy_nms
+from uadlib.runtime import rotated_nms as numpy_rotated_nms
 
 
 def loop_nms(boxes: torch.Tensor, scores: torch.Tensor, thres: float, iou=box_iou) -> torch.Tensor:
@@ -71,19 +74,24 @@ def run(sizes, repeats: int, rotated: bool) -> None:
     cases = [("xyxy", None, box_iou)]
     if rotated:
         cases += [("probiou", "probiou", pairwise_probiou), ("polygon", "polygon", pairwise_polygon_iou)]
-    print(f"{'iou':>8} {'input':>10} {'N':>6} {'kept':>6} {'loop ms':>9} {'vector ms':>10} {'speed-up':>9}")
+    print(f"{'iou':>8} {'input':>10} {'N':>6} {'kept':>6} {'loop ms':>9} {'torch ms':>9} {'speed-up':>9} "
+          f"{'numpy ms':>9} {'speed-up':>9}")
     for name, kind_arg, iou in cases:
         for kind in ("clustered", "uniform"):
             for n in sizes:
                 boxes, scores = make_boxes(n, kind, kind_arg is not None)
                 t_loop, ref = timed(repeats, loop_nms, boxes, scores, 0.5, iou)
+                b_np, s_np = boxes.numpy(), scores.numpy()
                 if kind_arg is None:
                     t_fast, got = timed(repeats, nms, boxes, scores, 0.5)
+                    t_np, got_np = timed(repeats, numpy_nms, b_np, s_np, 0.5)
                 else:
                     t_fast, got = timed(repeats, rotated_nms, boxes, scores, 0.5, iou=kind_arg)
-                assert torch.equal(ref, got), f"results differ for {name} {kind} N={n}"
-                print(f"{name:>8} {kind:>10} {n:>6} {len(got):>6} {t_loop * 1e3:>9.2f} {t_fast * 1e3:>10.2f} "
-                      f"{t_loop / t_fast:>8.1f}x")
+                    t_np, got_np = timed(repeats, numpy_rotated_nms, b_np, s_np, 0.5, iou=kind_arg)
+                assert torch.equal(ref, got), f"torch results differ for {name} {kind} N={n}"
+                assert (ref.numpy() == got_np).all(), f"numpy results differ for {name} {kind} N={n}"
+                print(f"{name:>8} {kind:>10} {n:>6} {len(got):>6} {t_loop * 1e3:>9.2f} {t_fast * 1e3:>9.2f} "
+                      f"{t_loop / t_fast:>8.1f}x {t_np * 1e3:>9.2f} {t_loop / t_np:>8.1f}x")
 
 
 def main() -> None:

@@ -6,11 +6,14 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
+import torch
 import yaml
 
 from uadlib.data import YOLODataset, build_dataloader
 from uadlib.data.synth import uad_scene
 from uadlib.engine import train, validate
+from uadlib.engine.onnx_backend import OnnxDetector
+from uadlib.export import detector_metadata, export_onnx
 from uadlib.models import load_model, read_checkpoint
 from uadlib.models.zoo import resolve_config
 
@@ -71,16 +74,37 @@ def test_loss_drops_substantially(tmp_path):
     assert totals[-1] < 0.5 * totals[0], totals
 
 
-def test_overfits_a_handful_of_scenes_to_map50_0_9(tmp_path):
-    data = write_scenes(tmp_path / "scenes", n=6, size=128, copies=4)
+@pytest.fixture(scope="module")
+def overfit(tmp_path_factory):
+    """One overfitted run shared by the tests below: (run folder, validation loader)."""
+    tmp = tmp_path_factory.mktemp("overfit")
+    data = write_scenes(tmp / "scenes", n=6, size=128, copies=4)
     run = train({"model": small_yolov8(0.125), "data": str(data), "imgsz": 128, "epochs": 60, "batch": 6, "nbs": 6,
                  "optimizer": "AdamW", "lr0": 0.003, "warmup_epochs": 0, "lrf": 0.1, "patience": 0, "workers": 0,
-                 "project": str(tmp_path / "runs"), "progress": False, "verbose": False, "plots": False, **NO_AUG})
+                 "project": str(tmp / "runs"), "progress": False, "verbose": False, "plots": False, **NO_AUG})
+    val = YOLODataset(sorted((data.parent / "images" / "val").glob("*.png")), imgsz=128, verbose=False)
+    return run, build_dataloader(val, 6, workers=0, shuffle=False)
+
+
+def test_overfits_a_handful_of_scenes_to_map50_0_9(overfit):
+    run, loader = overfit
     best = read_checkpoint(run / "weights" / "best.pt")
     assert best["metrics"]["map50"] >= 0.9, best["metrics"]
     # the stored figure is the validator's: recompute it from the saved weights on the same scenes
-    val = YOLODataset(sorted((data.parent / "images" / "val").glob("*.png")), imgsz=128, verbose=False)
-    r = validate(load_model(run / "weights" / "best.pt"), build_dataloader(val, 6, workers=0, shuffle=False),
-                 verbose=False)
+    r = validate(load_model(run / "weights" / "best.pt"), loader, verbose=False)
     assert r["map50"] == pytest.approx(best["metrics"]["map50"], abs=1e-6)
     assert r["map50"] >= 0.9
+
+
+def test_the_exported_model_through_the_runtime_scores_the_same_map(overfit):
+    """The deployment pipeline is the trained model: uadlib.runtime's session, decode and numpy NMS on the
+    exported file give the checkpoint's mAP50 and mAP50-95 within 0.002."""
+    run, loader = overfit
+    model = load_model(run / "weights" / "best.pt").eval()
+    path = export_onnx(model, torch.zeros(1, 3, 128, 128), run / "weights" / "best.onnx",
+                       metadata=detector_metadata(model, 128))
+    onnx_model = OnnxDetector(path)
+    torch_metrics, onnx_metrics = validate(model, loader, verbose=False), validate(onnx_model, loader, verbose=False)
+    assert torch_metrics["map50"] >= 0.9
+    for key in ("map50", "map50_95"):
+        assert onnx_metrics[key] == pytest.approx(torch_metrics[key], abs=0.002), key

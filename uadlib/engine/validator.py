@@ -171,8 +171,10 @@ def validate(
             out = out[0] if isinstance(out, list | tuple) else out
             _sync(device)
             t = timer.add("inference", t)
-            dets = nms(out.float(), conf_thres=conf, iou_thres=iou, max_det=max_det, multi_label=True,
-                       agnostic=single_cls)
+            # an exported model brings the deployment side's NMS, so uad-val X.onnx measures what a vehicle runs
+            suppress = getattr(model, "postprocess", None) or nms
+            dets = suppress(out.float(), conf_thres=conf, iou_thres=iou, max_det=max_det, multi_label=True,
+                            agnostic=single_cls)
             _sync(device)
             timer.add("nms", t)
             h, w = img.shape[2:]

@@ -141,6 +141,25 @@ class Detector(DetectorBase):
                                     f"largest stride {step}")
         return size
 
+    def forward(self, x: np.ndarray) -> np.ndarray:
+        """The model alone: a (B, 3, H, W) float input in [0, 1] -> the canonical (B, 4 + nc [+ 1], A) output.
+
+        A file exported with a fixed batch of one runs the batch image by image. This is the step
+        ``uad-val X.onnx`` times as inference; NMS then follows on the canonical output.
+        """
+        if tuple(x.shape[2:]) != self.imgsz:
+            raise RuntimeInputError(f"{self.path}: exported for {self.imgsz[0]}x{self.imgsz[1]} input, got "
+                                    f"{x.shape[2]}x{x.shape[3]} (set imgsz={self.imgsz[0]})")
+        if self.fixed_batch not in (None, 1, x.shape[0]):
+            raise RuntimeInputError(f"{self.path}: exported for batch {self.fixed_batch}, got {x.shape[0]}")
+        if self.fixed_batch == 1 and x.shape[0] > 1:
+            raw = np.concatenate([self._infer(x[i : i + 1]) for i in range(x.shape[0])], 0)
+        else:
+            raw = self._infer(x)
+        if self._layout is None:
+            self._layout = infer_layout(raw.shape, self.task, self.nc)
+        return to_canonical(raw, self._layout)
+
     # ------------------------------------------------------------------ backend steps
     def _infer(self, x: np.ndarray) -> np.ndarray:
         if x.dtype != self.input_dtype:
