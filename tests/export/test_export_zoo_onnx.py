@@ -6,9 +6,9 @@ import torch
 
 from uadlib import build_model
 from uadlib.export import export_onnx, verify_onnx
-from uadlib.models.zoo import CONFIG_DIR
+from uadlib.models.zoo import zoo_files
 
-ZOO = sorted(p.name for p in CONFIG_DIR.glob("*.yaml"))
+ZOO = zoo_files()
 STANDARD_DOMAINS = {"", "ai.onnx"}
 
 

@@ -384,3 +384,110 @@ def test_onnx_export_standard_ops_and_onnxruntime_parity(tmp_path, sampling, off
         ref = model(x).numpy()  # eager inference path (gather with embedding_bag)
     np.testing.assert_allclose(got, ref, atol=atol, rtol=0)
     assert np.abs(ref).max() > 0.1
+
+
+# --- The DeformConv export path (standard ONNX DeformConv, opset 19) -------------------------------
+
+
+class _Functional(torch.nn.Module):
+    """deform_conv2d on given offsets/mask (float32 copies of a CASES entry), as a module to export."""
+
+    def __init__(self, case, modulated: bool):
+        super().__init__()
+        self.case = {k: (v.float() if isinstance(v, torch.Tensor) else v) for k, v in case.items()}
+        self.modulated = modulated
+
+    def forward(self, x):
+        c = self.case
+        mask = c["mask"] if self.modulated else None
+        return dcn.onnx_deform_conv2d(x, c["offset"], c["weight"], c["bias"], c["stride"], c["padding"],
+                                      c["dilation"], mask)
+
+
+def _ort_run(path, inputs):
+    ort = pytest.importorskip("onnxruntime")
+    session = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"])
+    return session.run(None, {i.name: v for i, v in zip(session.get_inputs(), inputs)})[0]
+
+
+@pytest.mark.filterwarnings("ignore::torch.jit.TracerWarning")
+@pytest.mark.parametrize("modulated", [True, False])
+@pytest.mark.parametrize("name", ["fractional", "outside", "stride2", "dilation2", "groups2", "offset_groups2",
+                                  "groups2_offset_groups2_stride2", "kernel2x3"])
+def test_deformconv_export_matches_the_formula_in_onnxruntime(tmp_path, name, modulated):
+    onnx = pytest.importorskip("onnx")
+    case = _case(**CASES[name])
+    module = _Functional(case, modulated)
+    x = case["x"].float()
+    path = tmp_path / "dc.onnx"
+    torch.onnx.export(module, (x,), str(path), dynamo=False, opset_version=19, input_names=["x"])
+    proto = onnx.load(str(path))
+    onnx.checker.check_model(proto, full_check=True)
+    ops = [n.op_type for n in proto.graph.node]
+    assert ops.count("DeformConv") == 1 and "GridSample" not in ops
+    assert all(n.domain in ("", "ai.onnx") for n in proto.graph.node)
+    got = _ort_run(path, [x.numpy()])
+    mask = case["mask"] if modulated else None
+    want = naive_deform_conv2d(case["x"], case["offset"], case["weight"], case["bias"], case["stride"],
+                               case["padding"], case["dilation"], mask)
+    np.testing.assert_allclose(got, want.numpy(), atol=1e-4 * max(1.0, float(want.abs().max())), rtol=0)
+
+
+@pytest.mark.filterwarnings("ignore::torch.jit.TracerWarning")
+@pytest.mark.parametrize("offset_groups", [1, 2])
+def test_module_export_op_switch(tmp_path, offset_groups):
+    onnx = pytest.importorskip("onnx")
+    torch.manual_seed(9)
+    model = _Wrapped(8, offset_groups).eval()
+    x = torch.randn(1, 8, 12, 10)
+    with torch.no_grad():
+        ref = model(x).numpy()
+    assert model.dcn.onnx_op == "GridSample"  # the default: plain torch.onnx.export keeps GridSample
+    with dcn.onnx_export_op(model, "DeformConv") as switched:
+        assert switched == 1 and model.dcn.onnx_op == "DeformConv"
+        with torch.no_grad():  # eager results do not depend on the export form
+            torch.testing.assert_close(model(x).numpy(), ref)
+        path = tmp_path / "m.onnx"
+        torch.onnx.export(model, (x,), str(path), dynamo=False, opset_version=19, input_names=["x"])
+    assert model.dcn.onnx_op == "GridSample"  # restored
+    ops = {n.op_type for n in onnx.load(str(path)).graph.node}
+    assert "DeformConv" in ops and "GridSample" not in ops
+    np.testing.assert_allclose(_ort_run(path, [x.numpy()]), ref, atol=1e-4, rtol=0)
+    assert np.abs(ref).max() > 0.1
+
+
+def test_export_op_switch_rejects_unknown_ops():
+    with pytest.raises(ValueError, match="op must be one of"):
+        with dcn.onnx_export_op(_Wrapped(8), "Gather"):
+            pass
+
+
+@pytest.mark.filterwarnings("ignore::torch.jit.TracerWarning")
+def test_half_precision_export_samples_in_float32(tmp_path):
+    """A float16 graph keeps the deformable conv (inputs cast up, output cast back) in float32."""
+    onnx = pytest.importorskip("onnx")
+    torch.manual_seed(9)
+    model = _Wrapped(8).eval()
+    x = torch.randn(1, 8, 12, 10)
+    with torch.no_grad():
+        ref = model(x).numpy()
+
+    class Half(torch.nn.Module):
+        def __init__(self, inner):
+            super().__init__()
+            self.inner = inner.half()
+
+        def forward(self, x):
+            return self.inner(x.half()).float()
+
+    graph = Half(model)
+    for op, opset in (("DeformConv", 19), ("GridSample", 17)):
+        path = tmp_path / f"{op}.onnx"
+        with dcn.onnx_export_op(graph, op):
+            torch.onnx.export(graph, (x,), str(path), dynamo=False, opset_version=opset, input_names=["x"])
+        proto = onnx.load(str(path))
+        node = next(n for n in proto.graph.node if n.op_type == op)
+        inferred = onnx.shape_inference.infer_shapes(proto).graph.value_info
+        types = {vi.name: vi.type.tensor_type.elem_type for vi in inferred}
+        assert types[node.input[0]] == onnx.TensorProto.FLOAT  # sampled in float32
+        np.testing.assert_allclose(_ort_run(path, [x.numpy()]), ref, atol=2e-2, rtol=0)

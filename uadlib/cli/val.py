@@ -50,7 +50,8 @@ def _load(model_path: str, device: str):
     if model_path.endswith(".onnx"):
         from uadlib.engine.onnx_backend import OnnxDetector
 
-        return OnnxDetector(model_path), {}, {}
+        model = OnnxDetector(model_path)  # uad-export records the checkpoint's dataset in the file
+        return model, dict(model.runtime.metadata.get("dataset") or {}), {}
     from uadlib.engine.data_setup import trained_on
     from uadlib.models.checkpoint import model_from_checkpoint, read_checkpoint
 

@@ -6,10 +6,14 @@ import json
 import os
 import warnings
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
 from torch import nn
+
+if TYPE_CHECKING:
+    from uadlib.models.detection import DetectionModel
 
 DEFAULT_OPSET = 17
 
@@ -48,11 +52,15 @@ def export_onnx(model: nn.Module, example: torch.Tensor, path: str | os.PathLike
     return path
 
 
-def detector_metadata(model: nn.Module, imgsz: int | tuple[int, int]) -> dict:
-    """What a deployment needs to decode a detector's output: names, task, input size, strides."""
+def detector_metadata(model: DetectionModel, imgsz: int | tuple[int, int], **extra) -> dict:
+    """What a deployment needs to decode a detector's output: names, task, input size, strides.
+
+    ``extra`` (plain data) is added as is; :func:`uadlib.export.export_detector` adds ``precision``,
+    ``batch``, ``dynamic``, ``opset``, the input/output description and its verification record.
+    """
     h, w = (imgsz, imgsz) if isinstance(imgsz, int) else imgsz
-    return {"names": list(model.names), "nc": int(model.nc), "task": model.task, "imgsz": [h, w],
-            "stride": [float(s) for s in model.stride], "format": "uadlib-detector-1"}
+    return {"names": list(model.names), "nc": int(model.nc), "task": model.task, "imgsz": [int(h), int(w)],
+            "stride": [float(s) for s in model.stride], "format": "uadlib-detector-1", **extra}
 
 
 def read_metadata(path: str | os.PathLike) -> dict:

@@ -32,12 +32,20 @@ or convolution, so a FLOP counter sees exactly the FLOPs of the equivalent ``nn.
   multiply and the GEMM.  Faster forward + backward; exports to ONNX ``GridSample`` (opset 16).
 * ``"auto"`` (default): gather for inference (no gradient recorded), grid_sample while autograd
   records (unless there are >= 64 channels per offset group) and under ``torch.onnx.export``.
+
+ONNX export (module attribute ``onnx_op``, switched for a whole model by :func:`onnx_export_op`):
+``"GridSample"`` (default) traces the sampling strategy above (GridSample, opset >= 16);
+``"DeformConv"`` emits the standard ONNX ``DeformConv`` operator (opset >= 19) through a custom op
+whose ONNX symbolic is registered on first use (:func:`onnx_deform_conv2d`).  Both only act under
+``torch.onnx.export``; eager results never depend on ``onnx_op``.
 """
 
 from __future__ import annotations
 
+import contextlib
+import functools
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 
 import torch
 import torch.nn.functional as F
@@ -56,13 +64,15 @@ _FAST_CHUNK_POINTS = 1 << 16
 # dtypes of the inference path (half precision keeps the general gather: the inference path's exact
 # row arithmetic would need a wider dtype than the input's).
 _FAST_DTYPES = (torch.float32, torch.float64)
+# What a deformable conv becomes in an ONNX graph, and the opset each needs.
+ONNX_OPS = {"GridSample": 16, "DeformConv": 19}
 
 
 def _pair(value: IntPair, name: str, minimum: int) -> tuple[int, int]:
     pair = (value, value) if isinstance(value, int) else tuple(value)
     if len(pair) != 2 or not all(isinstance(v, int) and v >= minimum for v in pair):
         raise ValueError(f"deform_conv2d: {name} must be an int or a pair of ints >= {minimum}, got {value!r}")
-    return pair  # type: ignore[return-value]
+    return pair
 
 
 def _out_hw(in_hw: tuple[int, int], kernel: tuple[int, int], stride: tuple[int, int],
@@ -119,11 +129,11 @@ def _base_grid(out_hw: tuple[int, int], kernel: tuple[int, int], stride: tuple[i
                padding: tuple[int, int], dilation: tuple[int, int], like: Tensor) -> tuple[Tensor, Tensor]:
     """Undeformed sampling positions p0 + p_k, each (H_out, W_out, 1, K) (broadcast over groups)."""
     (ho, wo), (kh, kw) = out_hw, kernel
-    kw_ = dict(device=like.device, dtype=like.dtype)
-    oy = torch.arange(ho, **kw_) * stride[0] - padding[0]
-    ox = torch.arange(wo, **kw_) * stride[1] - padding[1]
-    ky = (torch.arange(kh, **kw_) * dilation[0]).repeat_interleave(kw)
-    kx = (torch.arange(kw, **kw_) * dilation[1]).repeat(kh)
+    dev, dt = like.device, like.dtype
+    oy = torch.arange(ho, device=dev, dtype=dt) * stride[0] - padding[0]
+    ox = torch.arange(wo, device=dev, dtype=dt) * stride[1] - padding[1]
+    ky = (torch.arange(kh, device=dev, dtype=dt) * dilation[0]).repeat_interleave(kw)
+    kx = (torch.arange(kw, device=dev, dtype=dt) * dilation[1]).repeat(kh)
     by = (oy.view(ho, 1, 1, 1) + ky.view(1, 1, 1, -1)).expand(ho, wo, 1, kh * kw)
     bx = (ox.view(1, wo, 1, 1) + kx.view(1, 1, 1, -1)).expand(ho, wo, 1, kh * kw)
     return by, bx
@@ -231,7 +241,9 @@ def _conv_gather(x: Tensor, offset: Tensor, weight: Tensor, mask: Tensor | None,
             rows, wts = _corners(off_all[b0:b1, r0:r1], msk, by[r0:r1], bx[r0:r1], (h, w), g_off, shift)
             rows, wts = rows.view(-1, 4), wts.view(-1, 4)
             if exporting:  # embedding_bag has no plain ONNX form; Gather per corner, then blend
-                col = sum(F.embedding(rows[:, j], table) * wts[:, j:j + 1] for j in range(4))
+                col = F.embedding(rows[:, 0], table) * wts[:, 0:1]
+                for j in range(1, 4):
+                    col = col + F.embedding(rows[:, j], table) * wts[:, j:j + 1]
             else:
                 col = F.embedding_bag(rows, table, per_sample_weights=wts, mode="sum")
             pieces.append(_col_matmul(col.view(-1, g_off, taps, cg), w_col, groups).view(-1, wo, c_out))
@@ -252,11 +264,11 @@ def _inference_frame(out_hw: tuple[int, int], kernel: tuple[int, int], stride: t
     Everything is integer-valued, so clamping and splitting an offset stay exact.
     """
     (ho, wo), (kh, kw), (h, w) = out_hw, kernel, in_hw
-    kw_ = dict(device=like.device, dtype=like.dtype)
-    base_y = ((torch.arange(ho, **kw_) * stride[0] + (1 - padding[0])).view(ho, 1, 1, 1, 1)
-              + (torch.arange(kh, **kw_) * dilation[0]).view(1, kh, 1, 1, 1))
-    base_x = ((torch.arange(wo, **kw_) * stride[1] + (1 - padding[1])).view(wo, 1, 1)
-              + (torch.arange(kw, **kw_) * dilation[1]).view(1, kw, 1))
+    dev, dt = like.device, like.dtype
+    base_y = ((torch.arange(ho, device=dev, dtype=dt) * stride[0] + (1 - padding[0])).view(ho, 1, 1, 1, 1)
+              + (torch.arange(kh, device=dev, dtype=dt) * dilation[0]).view(1, kh, 1, 1, 1))
+    base_x = ((torch.arange(wo, device=dev, dtype=dt) * stride[1] + (1 - padding[1])).view(wo, 1, 1)
+              + (torch.arange(kw, device=dev, dtype=dt) * dilation[1]).view(1, kw, 1))
     groups = torch.arange(offset_groups, device=like.device, dtype=index_dtype)
     base_row = base_y.to(index_dtype) * steps[0] + (base_x.to(index_dtype) * steps[1] + groups)
     return (-base_y, (h + 1) - base_y), (-base_x, (w + 1) - base_x), base_row
@@ -337,7 +349,7 @@ def _conv_gather_inference(x: Tensor, offset: Tensor, weight: Tensor, bias: Tens
     off_all = offset.view(b, g_off, kh, kw, 2, ho, wo).permute(4, 0, 5, 2, 6, 3, 1)
     msk_all = None if mask is None else mask.view(b, g_off, kh, kw, ho, wo).permute(0, 4, 2, 5, 3, 1)
     plan = _inference_plan(b, ho, kh * wo * kw * g_off, _FAST_CHUNK_POINTS)
-    out = None
+    out: Tensor | None = None
     for b0, b1, r0, r1 in plan:
         n = b1 - b0
         ty, tx = off_all[:, b0:b1, r0:r1].clone(memory_format=torch.contiguous_format)
@@ -360,6 +372,8 @@ def _conv_gather_inference(x: Tensor, offset: Tensor, weight: Tensor, bias: Tens
         if out is None:
             out = x.new_empty(b, ho, wo, c_out)
         out[b0:b1, r0:r1] = piece.permute(0, 2, 3, 1)
+    if out is None:  # the plan is never empty (B >= 1 images, H_out >= 1 rows)
+        raise RuntimeError(f"deform_conv2d: empty inference plan for x {tuple(x.shape)}")
     return out.permute(0, 3, 1, 2)
 
 
@@ -474,6 +488,81 @@ def deform_conv2d_extra_flops(x_shape: Sequence[int], out_hw: Sequence[int], ker
     return batch * offset_groups * locations * per_point + batch * c_in * locations * 7
 
 
+@functools.cache
+def _deform_conv_op():
+    """``torch.ops.uadlib.onnx_deform_conv2d`` and its ONNX symbolic (``DeformConv``), registered once.
+
+    The op computes :func:`deform_conv2d` (so tracing it gives correct values); the TorchScript
+    exporter replaces it by one ``DeformConv`` node.  Registered lazily, on the first export that
+    asks for it, so that importing uadlib registers nothing with torch.
+    """
+    from torch.onnx import symbolic_helper
+
+    @torch.library.custom_op("uadlib::onnx_deform_conv2d", mutates_args=())
+    def op(x: Tensor, weight: Tensor, offset: Tensor, mask: Tensor, bias: Tensor, stride: list[int],
+           padding: list[int], dilation: list[int], groups: int, offset_groups: int) -> Tensor:
+        return deform_conv2d(x, offset, weight, bias, stride, padding, dilation, mask).contiguous()
+
+    @op.register_fake
+    def _(x, weight, offset, mask, bias, stride, padding, dilation, groups, offset_groups):
+        return x.new_empty(x.shape[0], weight.shape[0], offset.shape[2], offset.shape[3])
+
+    @symbolic_helper.parse_args("v", "v", "v", "v", "v", "is", "is", "is", "i", "i")
+    def symbolic(g, x, weight, offset, mask, bias, stride, padding, dilation, groups, offset_groups):
+        # ONNX inputs (X, W, offset, B, mask); pads are (top, left, bottom, right).
+        kernel = symbolic_helper._get_tensor_sizes(weight)[2:]
+        return g.op("DeformConv", x, weight, offset, bias, mask, dilations_i=dilation, group_i=groups,
+                    kernel_shape_i=kernel, offset_group_i=offset_groups, pads_i=padding + padding,
+                    strides_i=stride)
+
+    torch.onnx.register_custom_op_symbolic("uadlib::onnx_deform_conv2d", symbolic, ONNX_OPS["DeformConv"])
+    return torch.ops.uadlib.onnx_deform_conv2d
+
+
+def onnx_deform_conv2d(x: Tensor, offset: Tensor, weight: Tensor, bias: Tensor | None = None, stride: IntPair = 1,
+                       padding: IntPair = 0, dilation: IntPair = 1, mask: Tensor | None = None) -> Tensor:
+    """:func:`deform_conv2d` as one op that exports to the standard ONNX ``DeformConv`` (opset >= 19).
+
+    Same arguments and result as :func:`deform_conv2d` (no autograd: an export path); a missing
+    mask is exported as ones (DCNv1), a missing bias as zeros.  The ONNX operator has the
+    torchvision offset layout and boundary rule, so onnxruntime matches PyTorch (tests/nn/test_dcn.py).
+    """
+    stride_, padding_ = _pair(stride, "stride", 1), _pair(padding, "padding", 0)
+    dilation_ = _pair(dilation, "dilation", 1)
+    groups, offset_groups, out_hw = _validate(x, offset, weight, bias, mask, stride_, padding_, dilation_)
+    taps = weight.shape[2] * weight.shape[3]
+    if mask is None:
+        mask = x.new_ones(x.shape[0], offset_groups * taps, *out_hw)
+    if bias is None:
+        bias = x.new_zeros(weight.shape[0])
+    return _deform_conv_op()(x, weight, offset, mask, bias, list(stride_), list(padding_), list(dilation_),
+                             groups, offset_groups)
+
+
+def deform_convs(model: nn.Module) -> list[_DeformConvNd]:
+    """Every deformable conv module inside ``model``."""
+    return [m for m in model.modules() if isinstance(m, _DeformConvNd)]
+
+
+@contextlib.contextmanager
+def onnx_export_op(model: nn.Module, op: str) -> Iterator[int]:
+    """Within the block, every deformable conv of ``model`` exports as ``op`` ("GridSample" or "DeformConv").
+
+    Yields the number of modules switched; restores their previous setting on exit.
+    """
+    if op not in ONNX_OPS:
+        raise ValueError(f"onnx_export_op: op must be one of {tuple(ONNX_OPS)}, got {op!r}")
+    mods = deform_convs(model)
+    before = [m.onnx_op for m in mods]
+    for m in mods:
+        m.onnx_op = op
+    try:
+        yield len(mods)
+    finally:
+        for m, old in zip(mods, before):
+            m.onnx_op = old
+
+
 class _DeformConvNd(nn.Module):
     """Parameters, initialisation and checks shared by DeformConv2d and ModulatedDeformConv2d."""
 
@@ -500,6 +589,7 @@ class _DeformConvNd(nn.Module):
         self.padding = _pair(padding, "padding", 0)
         self.dilation = _pair(dilation, "dilation", 1)
         self.sampling = sampling  # "grid_sample" for export; "auto" switches by itself under torch.onnx
+        self.onnx_op = "GridSample"  # or "DeformConv" (opset >= 19); see onnx_export_op
         self.weight = nn.Parameter(torch.empty(out_chs, in_chs // groups, *self.kernel_size))
         self.bias = nn.Parameter(torch.empty(out_chs)) if bias else None
         self.reset_parameters()
@@ -517,12 +607,33 @@ class _DeformConvNd(nn.Module):
         if x.dim() == 4 and x.shape[1] != self.in_chs:
             raise ValueError(f"{type(self).__name__}: expected {self.in_chs} input channels, got x {tuple(x.shape)}")
         if offset.dim() == 4 and offset.shape[1] != 2 * self.offset_groups * taps:
-            ho, wo = _out_hw(tuple(x.shape[-2:]), self.kernel_size, self.stride, self.padding, self.dilation)
+            h_in, w_in = x.shape[-2:]
+            ho, wo = _out_hw((h_in, w_in), self.kernel_size, self.stride, self.padding, self.dilation)
             raise ValueError(f"{type(self).__name__}: offset must have shape "
                              f"{(x.shape[0], 2 * self.offset_groups * taps, ho, wo)} (offset_groups="
                              f"{self.offset_groups}, kernel {self.kernel_size}), got {tuple(offset.shape)}")
+        if torch.onnx.is_in_onnx_export():
+            return self._export(x, offset, mask)
         return deform_conv2d(x, offset, self.weight, self.bias, self.stride, self.padding, self.dilation, mask,
                              sampling=self.sampling)
+
+    def _export(self, x: Tensor, offset: Tensor, mask: Tensor | None) -> Tensor:
+        """The traced form: float32 sampling (also in a half-precision graph), then ``onnx_op``."""
+        if self.onnx_op not in ONNX_OPS:
+            raise ValueError(f"{type(self).__name__}: onnx_op must be one of {tuple(ONNX_OPS)}, got {self.onnx_op!r}")
+        dtype = x.dtype
+        weight: Tensor = self.weight
+        bias: Tensor | None = self.bias
+        if dtype in (torch.float16, torch.bfloat16):  # sampling positions need float32 (docs/export.md)
+            x, offset, weight = x.float(), offset.float(), weight.float()
+            mask = None if mask is None else mask.float()
+            bias = None if bias is None else bias.float()
+        if self.onnx_op == "DeformConv":
+            out = onnx_deform_conv2d(x, offset, weight, bias, self.stride, self.padding, self.dilation, mask)
+        else:
+            out = deform_conv2d(x, offset, weight, bias, self.stride, self.padding, self.dilation, mask,
+                                sampling=self.sampling)
+        return out if out.dtype == dtype else out.to(dtype)
 
     def extra_flops(self, x_shape: Sequence[int], out_hw: Sequence[int]) -> int:
         """Non-matmul FLOPs of one forward pass (see :func:`deform_conv2d_extra_flops`)."""

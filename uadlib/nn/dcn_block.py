@@ -29,9 +29,10 @@ class DCNv2(nn.Module):
         taps = kernel_size * kernel_size
         self.conv_offset = nn.Conv2d(in_chs, 3 * taps, kernel_size, stride, pad, dilation=dilation, bias=True)
         nn.init.zeros_(self.conv_offset.weight)
-        nn.init.zeros_(self.conv_offset.bias)
+        if self.conv_offset.bias is not None:  # always: the predictor is built with bias=True
+            nn.init.zeros_(self.conv_offset.bias)
         self.conv = ModulatedDeformConv2d(in_chs, out_chs, kernel_size, stride, pad, dilation, groups, bias=False)
-        self.bn = nn.BatchNorm2d(out_chs, eps=BN_EPS, momentum=BN_MOMENTUM)
+        self.bn: nn.Module = nn.BatchNorm2d(out_chs, eps=BN_EPS, momentum=BN_MOMENTUM)  # nn.Identity once fused
         self.act = make_activation(act)
         self.taps = taps
 

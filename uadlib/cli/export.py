@@ -1,0 +1,121 @@
+"""uad-export WEIGHTS.pt | CONFIG.yaml: export a detector to a verified ONNX file (docs/export.md).
+
+    uad-export runs/train/exp/weights/best.pt                     # -> runs/train/exp/weights/best.onnx
+    uad-export uad-yolov8-v4.yaml --imgsz 480 640 --out v4.onnx   # the landing camera's 640x480 (h w)
+    uad-export best.pt --half                                     # fp16 -> best-fp16.onnx
+    uad-export best.pt --int8 --calib configs/data/synth-uad.yaml --calib-images 64
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import warnings
+from collections.abc import Sequence
+
+PROG = "uad-export"
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (``uad-export: error: ...``, exit status 2)."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = _Parser(prog=PROG, description="Export a detector to ONNX, check it and verify it against PyTorch "
+                                        "in onnxruntime.", epilog="Documentation: docs/export.md.")
+    ap.add_argument("model", metavar="WEIGHTS.pt|CONFIG.yaml", help="uadlib checkpoint, or a model config "
+                                                                     "(zoo name or YAML path; random weights)")
+    ap.add_argument("--imgsz", type=int, nargs="+", default=[640], metavar="N",
+                    help="input size: one value (square) or two (h w); rounded up to the model's max stride")
+    size = ap.add_mutually_exclusive_group()
+    size.add_argument("--batch", type=int, default=1, help="fixed batch size (default 1)")
+    size.add_argument("--dynamic", action="store_true", help="symbolic batch axis")
+    ap.add_argument("--opset", type=int, default=None,
+                    help="ONNX opset (default 17; 19 for models with deformable convs)")
+    ap.add_argument("--deform-op", choices=("DeformConv", "GridSample"), default=None,
+                    help="ONNX form of the deformable convs (default: DeformConv from opset 19 on)")
+    prec = ap.add_mutually_exclusive_group()
+    prec.add_argument("--half", action="store_true", help="fp16 weights and activations (float32 input/output)")
+    prec.add_argument("--int8", action="store_true", help="static int8 (QDQ) quantization; needs --calib")
+    ap.add_argument("--calib", metavar="DATA.yaml", default=None, help="dataset YAML of the calibration images")
+    ap.add_argument("--calib-images", type=int, default=64, metavar="N", help="calibration images (default 64)")
+    ap.add_argument("--out", metavar="PATH", default=None,
+                    help="output file (default: beside the weights, or ./NAME.onnx for a config)")
+    ap.add_argument("--nc", type=int, default=None, help="class count of a model config")
+    ap.add_argument("--threads", type=int, default=os.cpu_count() or 1,
+                    help="onnxruntime threads for the latency figure (default: all cores)")
+    return ap
+
+
+def _imgsz(parser: argparse.ArgumentParser, values: list[int]):
+    if len(values) > 2:
+        parser.error(f"argument --imgsz: expected one value or two (h w), got {len(values)}")
+    return values[0] if len(values) == 1 else tuple(values)
+
+
+def _summary(report, threads: int) -> list[str]:
+    from uadlib.export.verify import ort_latency
+
+    meta, ver = report.metadata, report.verification
+    h, w = meta["imgsz"]
+    batch = "dynamic batch" if meta["dynamic"] else f"batch {meta['batch']}"
+    dcn = meta["deform_op"] or "none"
+    lat = ort_latency(report.path, threads)
+    rel = ", ".join(f"{k} {v:.2g}" for k, v in ver["relative_error"].items())
+    if meta["precision"] == "int8":
+        corr = ", ".join(f"{k} {v:.4f}" for k, v in ver["correlation"].items())
+        check = (f"int8 vs PyTorch fp32 on {ver['images']} calibration images: max |diff| {ver['max_abs_diff']:.3g}; "
+                 f"relative error {rel}; correlation {corr}")
+    else:
+        check = (f"{meta['precision']} vs PyTorch fp32: max |diff| {ver['max_abs_diff']:.3g}; relative error {rel} "
+                 f"(bound {ver['tolerance']:g})")
+    return [
+        f"{PROG}: {meta['source']} ({meta['task']}, nc={meta['nc']}) -> {report.path}",
+        f"  {meta['precision']}, opset {meta['opset']}, input {h}x{w} (h x w), {batch}, deformable convs: {dcn}",
+        f"  size {report.size_mb:.2f} MB",
+        f"  verified: {check}",
+        f"  onnxruntime latency {lat['ms']:.1f} ms (batch {lat['batch']}, {lat['threads']} threads, median of 20)",
+        f"saved to {report.path}",
+    ]
+
+
+def _one_line(e: Exception) -> str:
+    return " ".join(str(e).split()) or type(e).__name__
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    imgsz = _imgsz(parser, args.imgsz)
+    if args.int8 and not args.calib:
+        print(f"{PROG}: --int8 needs calibration images: add --calib DATA.yaml", file=sys.stderr)
+        return 2
+    if args.threads < 1:
+        parser.error(f"argument --threads: expected a positive count, got {args.threads}")
+    from uadlib.export import ExportError, VerificationError, export_detector_report
+
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # the report carries export_detector's own warnings
+            report = export_detector_report(args.model, args.out, imgsz=imgsz, opset=args.opset,
+                                            dynamic=args.dynamic, half=args.half, batch=args.batch,
+                                            int8=args.int8, calib=args.calib, calib_images=args.calib_images,
+                                            nc=args.nc, deform_op=args.deform_op)
+    except ExportError as e:
+        print(f"{PROG}: {_one_line(e)}", file=sys.stderr)
+        return 2
+    except VerificationError as e:
+        print(f"{PROG}: verification failed: {_one_line(e)}", file=sys.stderr)
+        return 1
+    for note in report.warnings:
+        print(f"{PROG}: warning: {note}", file=sys.stderr)
+    print("\n".join(_summary(report, args.threads)))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
