@@ -8,7 +8,10 @@ from uadlib import build_model
 from uadlib.export import export_onnx, verify_onnx
 from uadlib.models.zoo import zoo_files
 
-ZOO = zoo_files()
+# The full-size DyHead tower takes ~12 s to trace; the default run exports a small DyHead instead
+# (test_export_detector.py), and the full one runs with -m slow.
+LONG = {"yolov8n-obb-cbam-dyhead.yaml"}
+ZOO = [pytest.param(f, marks=pytest.mark.slow) if f in LONG else f for f in zoo_files()]
 STANDARD_DOMAINS = {"", "ai.onnx"}
 
 
