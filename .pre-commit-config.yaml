@@ -9,11 +9,10 @@ repos:
         language: system
         types: [python]
       - id: ruff-format
-        name: ruff (format check of the formatted files)
-        entry: ruff format --check
+        name: ruff (format)
+        entry: ruff format
         language: system
         types: [python]
-        files: ^(uadlib/core|uadlib/runtime|tests/core|tests/packaging)/
       - id: codespell
         name: codespell (spelling)
         entry: codespell

@@ -81,17 +81,25 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=None, help="torch intra-op threads (default: torch's)")
     parser.add_argument("--batches", type=int, nargs="+", default=[1, 8])
     parser.add_argument("--forward-only", action="store_true", help="skip the forward + backward columns")
-    parser.add_argument("--clock", choices=("wall", "cpu"), default="wall",
-                        help="wall: latency; cpu: process CPU time, robust on a shared machine with --threads 1")
+    parser.add_argument(
+        "--clock",
+        choices=("wall", "cpu"),
+        default="wall",
+        help="wall: latency; cpu: process CPU time, robust on a shared machine with --threads 1",
+    )
     args = parser.parse_args()
     clock = time.perf_counter if args.clock == "wall" else time.process_time
     if args.threads:
         torch.set_num_threads(args.threads)
     reps = 3 if args.quick else 7
-    print(f"torch {torch.__version__}, {platform.machine()}, {torch.get_num_threads()} threads, median of "
-          f"3-{reps} interleaved rounds, {args.clock} clock; ms and (x) = ratio to nn.Conv2d of the same shape")
-    header = (f"{'batch':>5} {'c':>3} {'HxW':>7} | {'conv fwd':>8} {'infer fwd':>14} {'im2col fwd':>14} "
-              f"{'grid fwd':>14} | {'conv f+b':>8} {'gather f+b':>15} {'grid f+b':>15}")
+    print(
+        f"torch {torch.__version__}, {platform.machine()}, {torch.get_num_threads()} threads, median of "
+        f"3-{reps} interleaved rounds, {args.clock} clock; ms and (x) = ratio to nn.Conv2d of the same shape"
+    )
+    header = (
+        f"{'batch':>5} {'c':>3} {'HxW':>7} | {'conv fwd':>8} {'infer fwd':>14} {'im2col fwd':>14} "
+        f"{'grid fwd':>14} | {'conv f+b':>8} {'gather f+b':>15} {'grid f+b':>15}"
+    )
     print(header)
     print("-" * len(header))
     fwd_kinds, both_kinds = ("conv", "infer", "im2col", "grid_sample"), ("conv", "gather", "grid_sample")
@@ -99,23 +107,32 @@ def main() -> None:
     for batch in args.batches:
         for c, size in SHAPES:
             fwd = _interleaved({k: _runner(c, size, batch, k, False) for k in fwd_kinds}, reps, clock)
-            both = ({k: float("nan") for k in both_kinds} if args.forward_only else
-                    _interleaved({k: _runner(c, size, batch, k, True) for k in both_kinds}, reps, clock))
+            both = (
+                {k: float("nan") for k in both_kinds}
+                if args.forward_only
+                else _interleaved({k: _runner(c, size, batch, k, True) for k in both_kinds}, reps, clock)
+            )
             r_fwd = {k: fwd[k] / fwd["conv"] for k in fwd_kinds}
             r_both = {k: both[k] / both["conv"] for k in both_kinds}
             train_default = "gather" if c >= _GATHER_TRAIN_CHANNELS else "grid_sample"  # sampling="auto"
             summary.append((r_fwd["infer"], r_both[train_default]))
             cells = " ".join(f"{fwd[k]:8.2f} ({r_fwd[k]:4.1f})" for k in fwd_kinds[1:])
             cells_b = " ".join(f"{both[k]:9.2f} ({r_both[k]:4.1f})" for k in both_kinds[1:])
-            print(f"{batch:>5} {c:>3} {size:>3}x{size:<3} | {fwd['conv']:8.2f} {cells} | {both['conv']:8.2f} {cells_b}",
-                  flush=True)
+            print(
+                f"{batch:>5} {c:>3} {size:>3}x{size:<3} | {fwd['conv']:8.2f} {cells} | {both['conv']:8.2f} {cells_b}",
+                flush=True,
+            )
     print("infer = the default without autograd (padded-table gather laid out as an expanded image, then a strided")
     print("conv); im2col = the differentiable gather's forward; grid = F.grid_sample im2col (the default when")
-    print(f"autograd records with < {_GATHER_TRAIN_CHANNELS} channels per offset group, and the ONNX export path).  "
-          "f+b = forward + backward.")
+    print(
+        f"autograd records with < {_GATHER_TRAIN_CHANNELS} channels per offset group, and the ONNX export path).  "
+        "f+b = forward + backward."
+    )
     worst_fwd, worst_both = max(r[0] for r in summary), max(r[1] for r in summary)
-    print(f"default strategy, worst ratio to conv: forward {worst_fwd:.1f}x"
-          + ("" if args.forward_only else f", forward+backward {worst_both:.1f}x"))
+    print(
+        f"default strategy, worst ratio to conv: forward {worst_fwd:.1f}x"
+        + ("" if args.forward_only else f", forward+backward {worst_both:.1f}x")
+    )
 
 
 if __name__ == "__main__":

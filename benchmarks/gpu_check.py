@@ -38,10 +38,24 @@ def parse_args() -> argparse.Namespace:
 
 
 def base_cfg(data: Path, project: str, args: argparse.Namespace, model: str) -> dict:
-    return {"model": model, "data": str(data), "imgsz": args.imgsz, "batch": args.batch, "nbs": args.batch,
-            "epochs": 1, "amp": True, "device": "0", "workers": args.workers, "deterministic": False,
-            "warmup_epochs": 0, "project": project, "name": Path(model).stem, "progress": False,
-            "verbose": False, "plots": False}
+    return {
+        "model": model,
+        "data": str(data),
+        "imgsz": args.imgsz,
+        "batch": args.batch,
+        "nbs": args.batch,
+        "epochs": 1,
+        "amp": True,
+        "device": "0",
+        "workers": args.workers,
+        "deterministic": False,
+        "warmup_epochs": 0,
+        "project": project,
+        "name": Path(model).stem,
+        "progress": False,
+        "verbose": False,
+        "plots": False,
+    }
 
 
 def trainer_run(data: Path, project: str, args: argparse.Namespace) -> None:
@@ -53,9 +67,11 @@ def trainer_run(data: Path, project: str, args: argparse.Namespace) -> None:
     st = torch.load(run / "weights" / "last.pt", weights_only=True)["train_state"]
     losses = [float(v) for k, v in row.items() if k.startswith("train/")]
     ok = all(v == v and abs(v) < 1e4 for v in losses) and st["scaler"] is not None
-    print(f"trainer, 1 epoch yolov8n AMP: {'OK' if ok else 'FAILED'}; losses {[round(v, 4) for v in losses]}, "
-          f"mAP50 {float(row['metrics/mAP50']):.4f}, {float(row['speed/train_images_per_s']):.1f} img/s "
-          f"with loading, skipped steps {row['skipped_steps']}")
+    print(
+        f"trainer, 1 epoch yolov8n AMP: {'OK' if ok else 'FAILED'}; losses {[round(v, 4) for v in losses]}, "
+        f"mAP50 {float(row['metrics/mAP50']):.4f}, {float(row['speed/train_images_per_s']):.1f} img/s "
+        f"with loading, skipped steps {row['skipped_steps']}"
+    )
     if not ok:
         sys.exit(1)
 
@@ -89,9 +105,14 @@ def time_steps(model: str, data: Path, project: str, args: argparse.Namespace) -
         step(i)
     torch.cuda.synchronize()
     seconds = time.perf_counter() - t0
-    return {"model": model, "ips": args.batch * args.steps / seconds, "ms_step": 1e3 * seconds / args.steps,
-            "peak_gib": torch.cuda.max_memory_allocated() / 2**30, "loader_ips": loader_ips,
-            "skipped": tr.guard.skipped}
+    return {
+        "model": model,
+        "ips": args.batch * args.steps / seconds,
+        "ms_step": 1e3 * seconds / args.steps,
+        "peak_gib": torch.cuda.max_memory_allocated() / 2**30,
+        "loader_ips": loader_ips,
+        "skipped": tr.guard.skipped,
+    }
 
 
 def main() -> int:
@@ -103,15 +124,18 @@ def main() -> int:
 
     print(f"device: {torch.cuda.get_device_name(0)}, torch {torch.__version__}")
     project = tempfile.mkdtemp(prefix="uad-gpu-check-")
-    data = make_uad_dataset(Path(project) / "data", n_train=2 * args.batch, n_val=args.batch, imgsz=args.imgsz,
-                            merge_classes=True)
+    data = make_uad_dataset(
+        Path(project) / "data", n_train=2 * args.batch, n_val=args.batch, imgsz=args.imgsz, merge_classes=True
+    )
     trainer_run(data, project, args)
     results = [time_steps(m, data, project, args) for m in args.models]
     print(f"\nAMP training steps at {args.imgsz} px, batch {args.batch}, {args.steps} timed steps (3 warm-up):")
     print(f"{'model':<22}{'img/s':>9}{'ms/step':>10}{'peak GiB':>10}{'loader img/s':>14}{'skipped':>9}")
     for r in results:
-        print(f"{r['model']:<22}{r['ips']:>9.1f}{r['ms_step']:>10.1f}{r['peak_gib']:>10.2f}{r['loader_ips']:>14.1f}"
-              f"{r['skipped']:>9}")
+        print(
+            f"{r['model']:<22}{r['ips']:>9.1f}{r['ms_step']:>10.1f}{r['peak_gib']:>10.2f}{r['loader_ips']:>14.1f}"
+            f"{r['skipped']:>9}"
+        )
     if len(results) > 1:
         print(f"throughput {results[1]['model']} / {results[0]['model']}: {results[1]['ips'] / results[0]['ips']:.2f}")
     return 0

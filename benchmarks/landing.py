@@ -53,8 +53,10 @@ def table8(max_deg: float) -> list[dict]:
     print("|---|---|---|---|---|")
     for r in rows:
         eq14 = f"{r['eq14'][0]:.3f} to {r['eq14'][1]:.3f}" if "eq14" in r else "-"
-        print(f"| {r['parameter']} | {r['without'][0]:.3f} to {r['without'][1]:.3f} | {r['with'][0]:.3f} to "
-              f"{r['with'][1]:.3f} ({r['reduction_pct']:.1f} %) | {eq14} | {r['true_value']} |")
+        print(
+            f"| {r['parameter']} | {r['without'][0]:.3f} to {r['without'][1]:.3f} | {r['with'][0]:.3f} to "
+            f"{r['with'][1]:.3f} ({r['reduction_pct']:.1f} %) | {eq14} | {r['true_value']} |"
+        )
     return rows
 
 
@@ -135,8 +137,10 @@ def plot_flight(result, path: Path, plt) -> None:
             ax[1, i].axvline(t[switch[0]], color="grey", ls=":", label="switch to small marker")
             ax[1, i].legend(fontsize=7)
     m = result.metrics
-    fig.suptitle(f"{result.scenario.name}: landing error {m['landing_error_m']:.3f} m, "
-                 f"max position tracking error {m['max_position_tracking_error_m']:.3f} m")
+    fig.suptitle(
+        f"{result.scenario.name}: landing error {m['landing_error_m']:.3f} m, "
+        f"max position tracking error {m['max_position_tracking_error_m']:.3f} m"
+    )
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -185,8 +189,11 @@ def plot_compensation(path: Path, plt) -> None:
     ax[0].plot(t, np.degrees(pitch), label="pitch")
     ax[0].set_ylabel("attitude (deg)")
     ax[0].legend(fontsize=7)
-    series = [(rng_m, compensate_range(rng_m, roll, pitch), h, "height (m)"),
-              (raw[:, 0], comp[:, 0], truth[0], "X (m)"), (raw[:, 1], comp[:, 1], truth[1], "Y (m)")]
+    series = [
+        (rng_m, compensate_range(rng_m, roll, pitch), h, "height (m)"),
+        (raw[:, 0], comp[:, 0], truth[0], "X (m)"),
+        (raw[:, 1], comp[:, 1], truth[1], "Y (m)"),
+    ]
     for a, (before, after, true, lab) in zip(ax[1:], series):
         a.axhline(true, color="C3", label="true")
         a.plot(t, before, color="C0", label="before compensation")

@@ -59,8 +59,12 @@ def with_plain_convs(model: nn.Module) -> nn.Module | None:
 
 
 # Base files with several scales are timed at the scale the papers compare against.
-SCALED = {"yolov8.yaml": None, "yolov8-p2.yaml": "yolov8n-p2.yaml", "yolov8-obb.yaml": "yolov8n-obb.yaml",
-          "yolov5.yaml": "yolov5s.yaml"}
+SCALED = {
+    "yolov8.yaml": None,
+    "yolov8-p2.yaml": "yolov8n-p2.yaml",
+    "yolov8-obb.yaml": "yolov8n-obb.yaml",
+    "yolov5.yaml": "yolov5s.yaml",
+}
 
 
 def zoo_models(names: list[str] | None, floor: bool = False) -> dict[str, nn.Module]:
@@ -96,8 +100,12 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--runs", type=int, default=10)
     ap.add_argument("--configs", nargs="*", default=None)
-    ap.add_argument("--clock", choices=("wall", "cpu"), default="wall",
-                    help="wall: latency; cpu: process CPU time (robust on a shared machine with --threads 1)")
+    ap.add_argument(
+        "--clock",
+        choices=("wall", "cpu"),
+        default="wall",
+        help="wall: latency; cpu: process CPU time (robust on a shared machine with --threads 1)",
+    )
     ap.add_argument("--floor", action="store_true", help="also time deformable models with plain convs instead")
     ap.add_argument("--channels-last", action="store_true", help="run every model and the input in channels-last")
     args = ap.parse_args(argv)
@@ -110,8 +118,10 @@ def main(argv: list[str] | None = None) -> None:
     clock = time.perf_counter if args.clock == "wall" else time.process_time
     times = measure(models, x, args.runs, clock)
     base, base_min = statistics.median(times[BASELINE]), min(times[BASELINE])
-    print(f"CPU latency @ {args.imgsz}, batch 1, {args.threads} threads, {args.clock} clock, {args.runs} interleaved "
-          f"rounds{', channels-last' if args.channels_last else ''} (torch {torch.__version__})")
+    print(
+        f"CPU latency @ {args.imgsz}, batch 1, {args.threads} threads, {args.clock} clock, {args.runs} interleaved "
+        f"rounds{', channels-last' if args.channels_last else ''} (torch {torch.__version__})"
+    )
     print(f"{'config':44s} {'median ms':>10s} {'x yolov8n':>10s} {'min ms':>8s} {'x yolov8n':>10s}")
     for name, ts in times.items():
         ms, low = statistics.median(ts), min(ts)

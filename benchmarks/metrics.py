@@ -62,11 +62,25 @@ def time_pycocotools(data, nc: int):
         images.append({"id": i, "width": 800, "height": 800})
         for box, c in zip(gt, gt_cls):
             w, h = float(box[2] - box[0]), float(box[3] - box[1])
-            anns.append({"id": len(anns) + 1, "image_id": i, "category_id": int(c), "iscrowd": 0,
-                         "bbox": [float(box[0]), float(box[1]), w, h], "area": w * h})
+            anns.append(
+                {
+                    "id": len(anns) + 1,
+                    "image_id": i,
+                    "category_id": int(c),
+                    "iscrowd": 0,
+                    "bbox": [float(box[0]), float(box[1]), w, h],
+                    "area": w * h,
+                }
+            )
         for box, s, c in zip(pred, conf, pred_cls):
-            dets.append({"image_id": i, "category_id": int(c), "score": float(s),
-                         "bbox": [float(box[0]), float(box[1]), float(box[2] - box[0]), float(box[3] - box[1])]})
+            dets.append(
+                {
+                    "image_id": i,
+                    "category_id": int(c),
+                    "score": float(s),
+                    "bbox": [float(box[0]), float(box[1]), float(box[2] - box[0]), float(box[3] - box[1])],
+                }
+            )
     gt_api = COCO()
     gt_api.dataset = {"images": images, "annotations": anns, "categories": [{"id": c} for c in range(nc)]}
     gt_api.createIndex()
@@ -93,11 +107,15 @@ def main() -> None:
     data = make_data(args.images, args.dets, args.gts, args.classes)
     (t_update, c_update), (t_compute, c_compute), r = time_uadlib(data, args.classes)
     n_det = args.images * args.dets
-    print(f"{args.images} images x {args.dets} detections ({n_det} detections, {args.images * args.gts} "
-          f"ground truth, {args.classes} classes), torch threads {args.threads}")
-    print(f"uadlib DetectionMetrics (wall / CPU seconds): update {t_update:.2f} / {c_update:.2f} s "
-          f"({t_update / args.images * 1e3:.3f} ms/image wall), compute {t_compute:.2f} / {c_compute:.2f} s, "
-          f"total {t_update + t_compute:.2f} / {c_update + c_compute:.2f} s")
+    print(
+        f"{args.images} images x {args.dets} detections ({n_det} detections, {args.images * args.gts} "
+        f"ground truth, {args.classes} classes), torch threads {args.threads}"
+    )
+    print(
+        f"uadlib DetectionMetrics (wall / CPU seconds): update {t_update:.2f} / {c_update:.2f} s "
+        f"({t_update / args.images * 1e3:.3f} ms/image wall), compute {t_compute:.2f} / {c_compute:.2f} s, "
+        f"total {t_update + t_compute:.2f} / {c_update + c_compute:.2f} s"
+    )
     print(f"  mAP50 {r['map50']:.4f}  mAP50-95 {r['map50_95']:.4f}  P {r['mp']:.4f}  R {r['mr']:.4f}")
     try:
         import pycocotools  # noqa: F401
@@ -105,8 +123,10 @@ def main() -> None:
         print("pycocotools not importable: comparison skipped")
         return
     t_coco, ap_coco = time_pycocotools(data, args.classes)
-    print(f"pycocotools COCOeval evaluate+accumulate: {t_coco:.2f} s (AP@[.5:.95] {ap_coco:.4f}); "
-          f"ratio pycocotools / uadlib total = {t_coco / (t_update + t_compute):.1f}x")
+    print(
+        f"pycocotools COCOeval evaluate+accumulate: {t_coco:.2f} s (AP@[.5:.95] {ap_coco:.4f}); "
+        f"ratio pycocotools / uadlib total = {t_coco / (t_update + t_compute):.1f}x"
+    )
 
 
 if __name__ == "__main__":

@@ -74,8 +74,10 @@ def run(sizes, repeats: int, rotated: bool) -> None:
     cases = [("xyxy", None, box_iou)]
     if rotated:
         cases += [("probiou", "probiou", pairwise_probiou), ("polygon", "polygon", pairwise_polygon_iou)]
-    print(f"{'iou':>8} {'input':>10} {'N':>6} {'kept':>6} {'loop ms':>9} {'torch ms':>9} {'speed-up':>9} "
-          f"{'numpy ms':>9} {'speed-up':>9}")
+    print(
+        f"{'iou':>8} {'input':>10} {'N':>6} {'kept':>6} {'loop ms':>9} {'torch ms':>9} {'speed-up':>9} "
+        f"{'numpy ms':>9} {'speed-up':>9}"
+    )
     for name, kind_arg, iou in cases:
         for kind in ("clustered", "uniform"):
             for n in sizes:
@@ -90,8 +92,10 @@ def run(sizes, repeats: int, rotated: bool) -> None:
                     t_np, got_np = timed(repeats, numpy_rotated_nms, b_np, s_np, 0.5, iou=kind_arg)
                 assert torch.equal(ref, got), f"torch results differ for {name} {kind} N={n}"
                 assert (ref.numpy() == got_np).all(), f"numpy results differ for {name} {kind} N={n}"
-                print(f"{name:>8} {kind:>10} {n:>6} {len(got):>6} {t_loop * 1e3:>9.2f} {t_fast * 1e3:>9.2f} "
-                      f"{t_loop / t_fast:>8.1f}x {t_np * 1e3:>9.2f} {t_loop / t_np:>8.1f}x")
+                print(
+                    f"{name:>8} {kind:>10} {n:>6} {len(got):>6} {t_loop * 1e3:>9.2f} {t_fast * 1e3:>9.2f} "
+                    f"{t_loop / t_fast:>8.1f}x {t_np * 1e3:>9.2f} {t_loop / t_np:>8.1f}x"
+                )
 
 
 def main() -> None:

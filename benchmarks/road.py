@@ -65,8 +65,10 @@ def road_part(seeds: int) -> None:
         plot_road_comparison(first, IMG / f"road_{tag}.png", f"{kmh:.0f} km/h: clean vs noisy perception (seed 0)")
         plot_road_trajectories(first, IMG / f"road_{tag}_top.png", f"{kmh:.0f} km/h scenario, top view (seed 0)")
     print(f"\n### Road scenarios: mean over {seeds} seeds (peak |x| / standard deviation)\n")
-    print("| speed | perception | speed km/h | long. acc. m/s² | jerk m/s³ | lat. acc. m/s² | front wheel deg "
-          "| steer rate deg/s | yaw rate deg/s | min clearance m | collisions | MPC ms/step |")
+    print(
+        "| speed | perception | speed km/h | long. acc. m/s² | jerk m/s³ | lat. acc. m/s² | front wheel deg "
+        "| steer rate deg/s | yaw rate deg/s | min clearance m | collisions | MPC ms/step |"
+    )
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for kmh, perception, runs in rows:
         stats = [r.stats() for r, _ in runs]
@@ -78,8 +80,11 @@ def road_part(seeds: int) -> None:
         clearance = min(r.min_clearance for r, _ in runs)
         collisions = sum(r.collided for r, _ in runs)
         ms = np.mean([1e3 * r.solve_time / len(r.t) for r, _ in runs])
-        print(f"| {kmh:.0f} km/h | {perception} | " + " | ".join(cells)
-              + f" | {clearance:.2f} | {collisions}/{len(runs)} | {ms:.1f} |")
+        print(
+            f"| {kmh:.0f} km/h | {perception} | "
+            + " | ".join(cells)
+            + f" | {clearance:.2f} | {collisions}/{len(runs)} | {ms:.1f} |"
+        )
 
 
 def noise_sweep(seeds: int) -> None:
@@ -87,8 +92,10 @@ def noise_sweep(seeds: int) -> None:
     (box jitter 15x that in pixels), the miss rate of the baseline detector."""
     levels = (0.05, 0.15, 0.3, 0.5, 0.8)
     print(f"\n### Perception noise sweep: mean over {seeds} seeds\n")
-    print("| speed | disparity σ px | box σ px | long. acc. std | jerk std | lat. acc. std | steer rate std "
-          "| yaw rate std | min clearance m | collisions |")
+    print(
+        "| speed | disparity σ px | box σ px | long. acc. std | jerk std | lat. acc. std | steer rate std "
+        "| yaw rate std | min clearance m | collisions |"
+    )
     print("|---|---|---|---|---|---|---|---|---|---|")
     for kmh in (50.0, 70.0):
         for sd in levels:
@@ -97,8 +104,11 @@ def noise_sweep(seeds: int) -> None:
             st = [r.stats() for r in runs]
             keys = ("accel", "jerk", "lateral_accel", "steer_rate_deg", "yaw_rate_deg")
             cells = [np.mean([s[k]["std"] for s in st]) for k in keys]
-            print(f"| {kmh:.0f} km/h | {sd:.2f} | {15 * sd:.1f} | " + " | ".join(f"{c:.3f}" for c in cells)
-                  + f" | {min(r.min_clearance for r in runs):.2f} | {sum(r.collided for r in runs)}/{seeds} |")
+            print(
+                f"| {kmh:.0f} km/h | {sd:.2f} | {15 * sd:.1f} | "
+                + " | ".join(f"{c:.3f}" for c in cells)
+                + f" | {min(r.min_clearance for r in runs):.2f} | {sum(r.collided for r in runs)}/{seeds} |"
+            )
 
 
 def _calibration_demo() -> None:
@@ -120,11 +130,12 @@ def _calibration_demo() -> None:
     lp, rp, used = detect_stereo_views(left, right, spec)
     calib = calibrate_stereo(lp, rp, spec, size)
     print("\n### Calibration on rendered views (true f = 600 / 605 px, baseline 120 mm)\n")
-    print("| views | f1 px | f2 px | k1 (true -0.12) | k2 (true 0.03) | baseline mm "
-          "| RMS left / right / stereo px |")
+    print("| views | f1 px | f2 px | k1 (true -0.12) | k2 (true 0.03) | baseline mm | RMS left / right / stereo px |")
     print("|---|---|---|---|---|---|---|")
-    print(f"| {len(used)} | {calib.K1[0, 0]:.2f} | {calib.K2[0, 0]:.2f} | {calib.D1[0]:.4f} | {calib.D1[1]:.4f} "
-          f"| {1e3 * calib.baseline:.2f} | {calib.rms_left:.3f} / {calib.rms_right:.3f} / {calib.rms_stereo:.3f} |")
+    print(
+        f"| {len(used)} | {calib.K1[0, 0]:.2f} | {calib.K2[0, 0]:.2f} | {calib.D1[0]:.4f} | {calib.D1[1]:.4f} "
+        f"| {1e3 * calib.baseline:.2f} | {calib.rms_left:.3f} / {calib.rms_right:.3f} / {calib.rms_stereo:.3f} |"
+    )
     maps = rectification_maps(calib)
     raw_l, raw_r = left[used[3]], right[used[3]]
     rl, rr = rectify_pair(raw_l, raw_r, maps)
@@ -163,8 +174,10 @@ def _disparity_demo() -> None:
     fig.savefig(IMG / "stereo_disparity.png", dpi=100)
     plt.close(fig)
     valid = np.isfinite(depth)
-    print(f"\nDisparity demo: {100 * valid.mean():.1f} % pixels valid, median |depth error| "
-          f"{100 * np.nanmedian(err):.2f} % (box {100 * np.nanmedian(err[truth == box.z]):.2f} %)")
+    print(
+        f"\nDisparity demo: {100 * valid.mean():.1f} % pixels valid, median |depth error| "
+        f"{100 * np.nanmedian(err):.2f} % (box {100 * np.nanmedian(err[truth == box.z]):.2f} %)"
+    )
 
 
 def _ranging_table() -> None:

@@ -22,8 +22,14 @@ import numpy as np
 from uadlib.mapping import RegionOfInterest, VoxelMap, first_occupied, roi_count, roi_points, unpack_keys
 
 TABLE1 = [  # depth (m), calculated voxels, computation time (s) as printed in the paper
-    (7, 81, 0.0032), (10, 139, 0.0053), (20, 443, 0.0081), (30, 915, 0.0095),
-    (50, 2361, 0.0184), (70, 4477, 0.0240), (90, 7261, 0.0346), (120, 12699, 0.0462),
+    (7, 81, 0.0032),
+    (10, 139, 0.0053),
+    (20, 443, 0.0081),
+    (30, 915, 0.0095),
+    (50, 2361, 0.0184),
+    (70, 4477, 0.0240),
+    (90, 7261, 0.0346),
+    (120, 12699, 0.0462),
 ]
 RES, FOV, H = 0.5, 24.0, 0.5
 
@@ -42,8 +48,11 @@ def naive_query(body: list, lookup: dict, position: tuple, yaw: float, res: floa
     c, s = math.cos(yaw), math.sin(yaw)
     px, py, pz = position
     for i, (xb, yb, zb) in enumerate(body):
-        key = (math.floor((c * xb + s * yb + px) / res), math.floor((-s * xb + c * yb + py) / res),
-               math.floor((zb + pz) / res))
+        key = (
+            math.floor((c * xb + s * yb + px) / res),
+            math.floor((-s * xb + c * yb + py) / res),
+            math.floor((zb + pz) / res),
+        )
         if lookup.get(key, 0.0) > 0.0:  # log-odds > 0 <=> probability > 0.5
             return i
     return -1
@@ -75,18 +84,23 @@ def main(argv: list[str] | None = None) -> None:
         t_vec = _timeit(lambda roi=roi: roi.query(vmap, position, yaw), args.repeats)
         t_gen = _timeit(lambda d=depth: roi_points(d, RES, FOV, H), max(5, args.repeats // 5))
         body = [tuple(p) for p in roi.body_points.tolist()]
-        t_naive = _timeit(lambda body=body: naive_query(body, lookup, tuple(position), yaw, RES),
-                          max(3, args.repeats // 10))
+        t_naive = _timeit(
+            lambda body=body: naive_query(body, lookup, tuple(position), yaw, RES), max(3, args.repeats // 10)
+        )
         n1 = roi_count(depth, RES, FOV, H, radial_margin=1)
-        print(f"{depth:5d}  {paper_n:7d}  {len(roi):5d}  {(len(roi) - paper_n) / paper_n:+.1%}  {n1:10d}  "
-              f"{paper_t * 1e3:11.1f}  {t_gen * 1e3:7.3f}  {t_vec * 1e3:13.3f}  {t_naive * 1e3:9.2f}  "
-              f"{t_naive / t_vec:7.1f}x")
+        print(
+            f"{depth:5d}  {paper_n:7d}  {len(roi):5d}  {(len(roi) - paper_n) / paper_n:+.1%}  {n1:10d}  "
+            f"{paper_t * 1e3:11.1f}  {t_gen * 1e3:7.3f}  {t_vec * 1e3:13.3f}  {t_naive * 1e3:9.2f}  "
+            f"{t_naive / t_vec:7.1f}x"
+        )
     print("\nh_m sweep (slab layers = round(h_m / m_r)): worst and mean |N - paper_N| / paper_N over Table 1")
     for h in np.arange(0.0, 2.01, 0.25):
         errs = [abs(roi_count(d, RES, FOV, h) - n) / n for d, n, _ in TABLE1]
         errs_a1 = [abs(roi_count(d, RES, FOV, h, vertical="a1") - n) / n for d, n, _ in TABLE1]
-        print(f"  h_m = {h:4.2f} m: slab worst {max(errs):6.1%} mean {np.mean(errs):6.1%}   "
-              f"Eq. A1 n_k range worst {max(errs_a1):6.1%}")
+        print(
+            f"  h_m = {h:4.2f} m: slab worst {max(errs):6.1%} mean {np.mean(errs):6.1%}   "
+            f"Eq. A1 n_k range worst {max(errs_a1):6.1%}"
+        )
 
 
 if __name__ == "__main__":

@@ -55,8 +55,9 @@ def export_variants(name: str, model, imgsz: int, out: Path, quant: bool, calib:
         paths["ort fp32 GridSample"] = export_detector(model, out / f"{stem}-gs.onnx", deform_op="GridSample", **kw)
     if quant:
         paths["ort fp16"] = export_detector(model, out / f"{stem}-fp16.onnx", half=True, **kw)
-        paths["ort int8"] = export_detector(model, out / f"{stem}-int8.onnx", int8=True, calib=calib,
-                                            calib_images=calib_images, **kw)
+        paths["ort int8"] = export_detector(
+            model, out / f"{stem}-int8.onnx", int8=True, calib=calib, calib_images=calib_images, **kw
+        )
     return paths
 
 
@@ -177,9 +178,11 @@ def main(argv=None) -> int:
     import cv2
     import onnxruntime
 
-    print(f"# {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, {args.threads} threads; "
-          f"torch {torch.__version__}, onnxruntime {onnxruntime.__version__}, OpenCV {cv2.__version__}; "
-          f"{args.imgsz} px, batch 1, {args.rounds} interleaved rounds (median, min in ms)")
+    print(
+        f"# {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, {args.threads} threads; "
+        f"torch {torch.__version__}, onnxruntime {onnxruntime.__version__}, OpenCV {cv2.__version__}; "
+        f"{args.imgsz} px, batch 1, {args.rounds} interleaved rounds (median, min in ms)"
+    )
     tmp = tempfile.TemporaryDirectory(prefix="uadlib-runtime-")
     out = Path(args.out_dir or tmp.name)
     out.mkdir(parents=True, exist_ok=True)
@@ -190,8 +193,9 @@ def main(argv=None) -> int:
         model = build_model(name, nc=1).eval().fuse()
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            paths = export_variants(name, model, args.imgsz, out, name in args.quant_models, args.calib,
-                                    args.calib_images)
+            paths = export_variants(
+                name, model, args.imgsz, out, name in args.quant_models, args.calib, args.calib_images
+            )
         r, cv[name] = runners(model, paths, x, args.threads)
         run.update({(name, k): fn for k, fn in r.items()})
         sizes[name] = {k: file_size_mb(p) for k, p in paths.items()}
@@ -210,22 +214,33 @@ def main(argv=None) -> int:
             results[n] = {"eager": e, "ort GridSample": g, "ort DeformConv": d}
     for name in args.models:
         med = {k: statistics.median(v) for (n, k), v in times.items() if n == name}
-        results[name] = {"median_ms": med, "min_ms": {k: min(v) for (n, k), v in times.items() if n == name},
-                         "size_mb": sizes[name], "opencv": cv[name]}
+        results[name] = {
+            "median_ms": med,
+            "min_ms": {k: min(v) for (n, k), v in times.items() if n == name},
+            "size_mb": sizes[name],
+            "opencv": cv[name],
+        }
         print(f"\n## {name}")
         print("| variant | median ms | min ms | × eager | file MB |")
         print("|---|---|---|---|---|")
         for k in med:
             size = sizes[name].get(k)
-            print(f"| {k} | {med[k]:.1f} | {results[name]['min_ms'][k]:.1f} | {med[k] / med['eager']:.2f} | "
-                  f"{'' if size is None else f'{size:.2f}'} |")
+            print(
+                f"| {k} | {med[k]:.1f} | {results[name]['min_ms'][k]:.1f} | {med[k] / med['eager']:.2f} | "
+                f"{'' if size is None else f'{size:.2f}'} |"
+            )
         for k, rep in cv[name].items():
-            state = (f"runs, max |diff| vs onnxruntime {rep['max_diff_vs_ort']:.2g}" if rep.get("runs")
-                     else f"{'loads but fails' if rep['loads'] else 'cannot load'}: {rep['why']}")
+            state = (
+                f"runs, max |diff| vs onnxruntime {rep['max_diff_vs_ort']:.2g}"
+                if rep.get("runs")
+                else f"{'loads but fails' if rep['loads'] else 'cannot load'}: {rep['why']}"
+            )
             print(f"OpenCV DNN, {k[4:]}: {state}")
         if "ort int8" in med:
-            print(f"int8 speed-up over fp32 in onnxruntime: {med['ort fp32'] / med['ort int8']:.2f}x; "
-                  f"fp16: {med['ort fp32'] / med['ort fp16']:.2f}x")
+            print(
+                f"int8 speed-up over fp32 in onnxruntime: {med['ort fp32'] / med['ort int8']:.2f}x; "
+                f"fp16: {med['ort fp32'] / med['ort fp16']:.2f}x"
+            )
         if "ort fp32 GridSample" in med:
             print(f"DeformConv graph vs GridSample graph: {med['ort fp32 GridSample'] / med['ort fp32']:.2f}x faster")
     p2, v4 = results.get("yolov8n-p2.yaml"), results.get("uad-yolov8-v4.yaml")

@@ -49,20 +49,43 @@ def parse_args() -> argparse.Namespace:
 
 def run_one(model: str, data: Path, args: argparse.Namespace, project: str) -> dict:
     t0 = time.perf_counter()
-    run = train({
-        "model": model, "data": str(data), "imgsz": args.imgsz, "epochs": args.epochs, "batch": args.batch,
-        "nbs": args.batch, "warmup_epochs": 1.0, "close_mosaic": max(1, args.epochs // 5), "workers": args.workers,
-        "single_cls": args.classes == 1, "seed": args.seed, "deterministic": False, "device": "cpu",
-        "project": project, "name": Path(model).stem, "progress": False, "verbose": True, "plots": False,
-    })
+    run = train(
+        {
+            "model": model,
+            "data": str(data),
+            "imgsz": args.imgsz,
+            "epochs": args.epochs,
+            "batch": args.batch,
+            "nbs": args.batch,
+            "warmup_epochs": 1.0,
+            "close_mosaic": max(1, args.epochs // 5),
+            "workers": args.workers,
+            "single_cls": args.classes == 1,
+            "seed": args.seed,
+            "deterministic": False,
+            "device": "cpu",
+            "project": project,
+            "name": Path(model).stem,
+            "progress": False,
+            "verbose": True,
+            "plots": False,
+        }
+    )
     wall = time.perf_counter() - t0
     with open(run / "results.csv", newline="") as f:
         rows = list(csv.DictReader(f))
     train_s = sum(float(r["time/train"]) for r in rows)
     images = sum(float(r["speed/train_images_per_s"]) * float(r["time/train"]) for r in rows)
     last = rows[-1]
-    return {"model": model, "run": run, "wall_s": wall, "train_s": train_s, "ips": images / train_s,
-            "map50": float(last["metrics/mAP50"]), "map50_95": float(last["metrics/mAP50-95"])}
+    return {
+        "model": model,
+        "run": run,
+        "wall_s": wall,
+        "train_s": train_s,
+        "ips": images / train_s,
+        "map50": float(last["metrics/mAP50"]),
+        "map50_95": float(last["metrics/mAP50-95"]),
+    }
 
 
 def main() -> None:
@@ -76,8 +99,10 @@ def main() -> None:
         root = default_root("uad").with_name("synth-uad-{n_train}-{n_val}-{imgsz}-{seed}".format(**spec))
         data = default_dataset("uad", root=root, **spec)
     project = args.project or tempfile.mkdtemp(prefix="uad-train-bench-")
-    print(f"data {data}; {args.epochs} epochs at {args.imgsz} px, batch {args.batch}, "
-          f"{torch.get_num_threads()} torch threads, {args.workers} loader workers; runs in {project}")
+    print(
+        f"data {data}; {args.epochs} epochs at {args.imgsz} px, batch {args.batch}, "
+        f"{torch.get_num_threads()} torch threads, {args.workers} loader workers; runs in {project}"
+    )
     results = []
     for m in args.models:
         results.append(run_one(m, data, args, project))

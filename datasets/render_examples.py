@@ -21,7 +21,7 @@ LANDING_COLOURS = [(0, 0, 255), (0, 255, 0)]  # vehicle, mark
 
 
 def _grid(tiles: list[np.ndarray], cols: int) -> np.ndarray:
-    rows = [np.hstack(tiles[i:i + cols]) for i in range(0, len(tiles), cols)]
+    rows = [np.hstack(tiles[i : i + cols]) for i in range(0, len(tiles), cols)]
     return np.vstack(rows)
 
 

@@ -83,9 +83,10 @@ def imported_modules(module: str, is_package: bool, tree: ast.Module, known: set
 def import_graph(root: Path = ROOT) -> dict[str, set[str]]:
     files = module_files(root)
     known = set(files)
-    return {name: imported_modules(name, path.name == "__init__.py", ast.parse(path.read_text(encoding="utf-8")),
-                                   known)
-            for name, path in files.items()}
+    return {
+        name: imported_modules(name, path.name == "__init__.py", ast.parse(path.read_text(encoding="utf-8")), known)
+        for name, path in files.items()
+    }
 
 
 def find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
@@ -102,7 +103,7 @@ def find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
                 state[path.pop()] = 2
                 stack.pop()
             elif state.get(nxt) == 1:
-                return path[path.index(nxt):] + [nxt]
+                return path[path.index(nxt) :] + [nxt]
             elif not state.get(nxt):
                 state[nxt] = 1
                 path.append(nxt)
@@ -127,33 +128,42 @@ def test_the_package_has_no_module_level_import_cycle():
 
 
 def test_the_checker_ignores_re_exports_and_lazy_imports(tmp_path):
-    graph = _graph_of(tmp_path, {
-        "__init__.py": "",
-        "pkg/__init__.py": "from uadlib.pkg.a import f\nfrom .b import g\n",  # re-exports: no cycle
-        "pkg/a.py": "import numpy\nfrom . import b\n\ndef f():\n    from uadlib.pkg import c\n",
-        "pkg/b.py": "g = 1\n",
-        "pkg/c.py": "from ..pkg import a\n",
-    })
+    graph = _graph_of(
+        tmp_path,
+        {
+            "__init__.py": "",
+            "pkg/__init__.py": "from uadlib.pkg.a import f\nfrom .b import g\n",  # re-exports: no cycle
+            "pkg/a.py": "import numpy\nfrom . import b\n\ndef f():\n    from uadlib.pkg import c\n",
+            "pkg/b.py": "g = 1\n",
+            "pkg/c.py": "from ..pkg import a\n",
+        },
+    )
     assert graph["uadlib.pkg"] == {"uadlib.pkg.a", "uadlib.pkg.b"}
     assert graph["uadlib.pkg.a"] == {"uadlib.pkg.b"}  # numpy is outside; the lazy import is no edge
     assert graph["uadlib.pkg.b"] == set() and graph["uadlib.pkg.c"] == {"uadlib.pkg.a"}
     assert find_cycle(graph) is None
 
 
-@pytest.mark.parametrize("b_text", [
-    "from uadlib.pkg.a import f\n",  # direct
-    "from . import a\n",  # relative
-    "from uadlib.pkg import f\n",  # through the package __init__ that imports b
-    "try:\n    from .c import h\nexcept ImportError:\n    h = None\n",  # transitive, inside try
-    "from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    from .a import f\n",  # for type hints only
-])
+@pytest.mark.parametrize(
+    "b_text",
+    [
+        "from uadlib.pkg.a import f\n",  # direct
+        "from . import a\n",  # relative
+        "from uadlib.pkg import f\n",  # through the package __init__ that imports b
+        "try:\n    from .c import h\nexcept ImportError:\n    h = None\n",  # transitive, inside try
+        "from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    from .a import f\n",  # for type hints only
+    ],
+)
 def test_the_checker_reports_direct_transitive_and_package_cycles(tmp_path, b_text):
-    graph = _graph_of(tmp_path, {
-        "__init__.py": "",
-        "pkg/__init__.py": "from .a import f\n",
-        "pkg/a.py": "from uadlib.pkg.b import g\n\ndef f():\n    pass\n",
-        "pkg/b.py": b_text + "g = 1\n",
-        "pkg/c.py": "import uadlib.pkg.a\nh = 2\n",
-    })
+    graph = _graph_of(
+        tmp_path,
+        {
+            "__init__.py": "",
+            "pkg/__init__.py": "from .a import f\n",
+            "pkg/a.py": "from uadlib.pkg.b import g\n\ndef f():\n    pass\n",
+            "pkg/b.py": b_text + "g = 1\n",
+            "pkg/c.py": "import uadlib.pkg.a\nh = 2\n",
+        },
+    )
     cycle = find_cycle(graph)
     assert cycle is not None and cycle[0] == cycle[-1] and "uadlib.pkg.b" in cycle

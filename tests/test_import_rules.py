@@ -95,8 +95,13 @@ def test_only_entry_points_import_cli():
 
 @pytest.mark.parametrize("banned", ["torch", "torchvision"])
 def test_torch_free_packages_never_import_torch(banned):
-    bad = [f"{mod} imports {name}" for mod, names in GRAPH.items() if _package_of(mod) in TORCH_FREE
-           for name in names if name == banned or name.startswith(f"{banned}.")]
+    bad = [
+        f"{mod} imports {name}"
+        for mod, names in GRAPH.items()
+        if _package_of(mod) in TORCH_FREE
+        for name in names
+        if name == banned or name.startswith(f"{banned}.")
+    ]
     assert bad == []
 
 

@@ -31,6 +31,7 @@ def _same_polygon(a, b, atol=1e-3):
 
 # -- axis-aligned conversions: numpy arrays, lists, torch tensors -----------------------------------
 
+
 def test_xywh_xyxy_on_numpy_by_hand_and_round_trip():
     out = xywh2xyxy(np.array(XYWH))
     assert isinstance(out, np.ndarray) and out.dtype == np.float64
@@ -93,6 +94,7 @@ def test_xyxy_corners_and_back():
 
 # -- oriented boxes ------------------------------------------------------------------------------
 
+
 def test_corners_match_the_torch_twin():
     boxes = np.array([[10, 20, 8, 4, 0.3], [0, 0, 2, 6, -1.0], [5, 5, 3, 3, 2.0]], np.float64)
     ours = xywhr2corners(boxes)
@@ -102,8 +104,9 @@ def test_corners_match_the_torch_twin():
 
 def test_corners_match_the_torch_twin_on_random_boxes():
     rng = np.random.default_rng(3)
-    boxes = np.concatenate((rng.uniform(-50, 50, (300, 2)), rng.uniform(0.1, 40, (300, 2)),
-                            rng.uniform(-7, 7, (300, 1))), 1)
+    boxes = np.concatenate(
+        (rng.uniform(-50, 50, (300, 2)), rng.uniform(0.1, 40, (300, 2)), rng.uniform(-7, 7, (300, 1))), 1
+    )
     np.testing.assert_allclose(xywhr2corners(boxes), xywhr2corners_torch(torch.tensor(boxes)).numpy(), atol=1e-4)
     # the order (+w+h, -w+h, -w-h, +w-h) by hand at angle 0: x right, y down
     np.testing.assert_allclose(xywhr2corners(np.array([[0, 0, 4, 2, 0.0]]))[0], [[2, 1], [-2, 1], [-2, -1], [2, -1]])
@@ -111,8 +114,9 @@ def test_corners_match_the_torch_twin_on_random_boxes():
 
 def test_canonical_angle_range_and_same_rectangle():
     rng = np.random.default_rng(0)
-    boxes = np.concatenate((rng.uniform(0, 100, (200, 2)), rng.uniform(1, 30, (200, 2)),
-                            rng.uniform(-10, 10, (200, 1))), 1)
+    boxes = np.concatenate(
+        (rng.uniform(0, 100, (200, 2)), rng.uniform(1, 30, (200, 2)), rng.uniform(-10, 10, (200, 1))), 1
+    )
     canon = canonical_xywhr(boxes)
     assert (canon[:, 4] >= 0).all() and (canon[:, 4] < np.pi / 2).all()
     for a, b in zip(xywhr2corners(boxes), xywhr2corners(canon)):
@@ -126,8 +130,9 @@ def test_canonical_angle_range_and_same_rectangle():
 
 def test_corners2xywhr_recovers_rectangles():
     rng = np.random.default_rng(1)
-    boxes = np.concatenate((rng.uniform(20, 80, (100, 2)), rng.uniform(2, 40, (100, 2)),
-                            rng.uniform(0, np.pi / 2, (100, 1))), 1)
+    boxes = np.concatenate(
+        (rng.uniform(20, 80, (100, 2)), rng.uniform(2, 40, (100, 2)), rng.uniform(0, np.pi / 2, (100, 1))), 1
+    )
     corners = xywhr2corners(boxes)
     shuffled = np.roll(corners, 1, axis=1)[:, ::-1]  # other start corner and orientation
     for c in (corners, shuffled):

@@ -104,8 +104,10 @@ def test_a_run_lock_is_released_by_an_exception_and_by_the_owners_death(tmp_path
     with pytest.raises(KeyError), RunLock(tmp_path / "run"):
         raise KeyError("boom")
     RunLock(tmp_path / "run").release()
-    code = ("import sys, time; from uadlib.core.files import RunLock; lock = RunLock(sys.argv[1]); "
-            "print('locked', flush=True); time.sleep(60)")
+    code = (
+        "import sys, time; from uadlib.core.files import RunLock; lock = RunLock(sys.argv[1]); "
+        "print('locked', flush=True); time.sleep(60)"
+    )
     proc = subprocess.Popen([sys.executable, "-c", code, str(tmp_path / "run")], stdout=subprocess.PIPE, text=True)
     try:
         assert proc.stdout is not None and proc.stdout.readline().strip() == "locked"

@@ -55,8 +55,12 @@ def obb_dataset(tmp_path):
         paths = []
         for k, (cx, cy, rw, rh, r) in enumerate(rects):
             c, s = np.cos(r), np.sin(r)
-            corners = np.array([[cx + sw * rw / 2 * c - sh * rh / 2 * s, cy + sw * rw / 2 * s + sh * rh / 2 * c]
-                                for sw, sh in ((1, 1), (-1, 1), (-1, -1), (1, -1))])
+            corners = np.array(
+                [
+                    [cx + sw * rw / 2 * c - sh * rh / 2 * s, cy + sw * rw / 2 * s + sh * rh / 2 * c]
+                    for sw, sh in ((1, 1), (-1, 1), (-1, -1), (1, -1))
+                ]
+            )
             img = np.full((h, w, 3), BG, np.uint8)
             # fillPoly fills pixels whose centres lie inside; centres sit at +0.5 in edge coordinates
             pts = np.round((corners - 0.5) * 16).astype(np.int32)

@@ -71,16 +71,25 @@ def test_eval_letterbox_boxes_tight_and_ratio_pad_maps_back(rect_dataset, mask_o
         np.testing.assert_allclose(back, orig, atol=1e-3)
 
 
-@pytest.mark.parametrize("hyp", [
-    dict(degrees=0.0, translate=0.2, scale=0.5, shear=0.0),
-    dict(degrees=30.0, translate=0.1, scale=0.0, shear=0.0),
-    dict(degrees=0.0, translate=0.1, scale=0.0, shear=8.0),
-    dict(degrees=15.0, translate=0.1, scale=0.3, shear=4.0),
-])
+@pytest.mark.parametrize(
+    "hyp",
+    [
+        dict(degrees=0.0, translate=0.2, scale=0.5, shear=0.0),
+        dict(degrees=30.0, translate=0.1, scale=0.0, shear=0.0),
+        dict(degrees=0.0, translate=0.1, scale=0.0, shear=8.0),
+        dict(degrees=15.0, translate=0.1, scale=0.3, shear=4.0),
+    ],
+)
 def test_random_affine_boxes_tight(rect_dataset, mask_of, hyp):
     boxes = [(30, 20, 70, 60), (5, 10, 40, 90), (90, 50, 126, 80)]
-    ds = YOLODataset(rect_dataset(boxes), imgsz=128, augment=True, verbose=False, cache_labels=False,
-                     hyp=dict(mosaic=0.0, fliplr=0.0, **NO_COLOUR, **hyp))
+    ds = YOLODataset(
+        rect_dataset(boxes),
+        imgsz=128,
+        augment=True,
+        verbose=False,
+        cache_labels=False,
+        hyp=dict(mosaic=0.0, fliplr=0.0, **NO_COLOUR, **hyp),
+    )
     for seed in range(6):
         ds.reseed(seed)
         for i, (x1, y1, x2, y2) in enumerate(boxes):
@@ -108,8 +117,14 @@ def test_flips_boxes_tight(rect_dataset, mask_of, flip):
 
 def test_mosaic_boxes_tight_and_from_several_images(rect_dataset, mask_of):
     boxes = [(20, 15, 100, 80), (5, 5, 60, 60), (60, 30, 125, 90), (30, 40, 90, 95)]
-    ds = YOLODataset(rect_dataset(boxes), imgsz=96, augment=True, verbose=False, cache_labels=False,
-                     hyp=dict(mosaic=1.0, fliplr=0.5, degrees=10.0, **NO_COLOUR))
+    ds = YOLODataset(
+        rect_dataset(boxes),
+        imgsz=96,
+        augment=True,
+        verbose=False,
+        cache_labels=False,
+        hyp=dict(mosaic=1.0, fliplr=0.5, degrees=10.0, **NO_COLOUR),
+    )
     n_boxes = []
     for seed in range(8):
         ds.reseed(seed)
@@ -132,15 +147,25 @@ def _obb_boxes_px(sample):
     return sample["bboxes"].numpy().astype(np.float64) * [w, h, w, h, 1]
 
 
-@pytest.mark.parametrize("hyp", [
-    dict(mosaic=0.0, degrees=0.0, translate=0.0, scale=0.0, fliplr=0.0),
-    dict(mosaic=0.0, degrees=45.0, translate=0.05, scale=0.2, fliplr=0.5, flipud=0.5),
-    dict(mosaic=0.0, degrees=20.0, translate=0.05, scale=0.0, shear=6.0),
-])
+@pytest.mark.parametrize(
+    "hyp",
+    [
+        dict(mosaic=0.0, degrees=0.0, translate=0.0, scale=0.0, fliplr=0.0),
+        dict(mosaic=0.0, degrees=45.0, translate=0.05, scale=0.2, fliplr=0.5, flipud=0.5),
+        dict(mosaic=0.0, degrees=20.0, translate=0.05, scale=0.0, shear=6.0),
+    ],
+)
 def test_obb_augment_box_matches_drawn_rectangle(obb_dataset, mask_of, hyp):
     rects = [(64, 64, 50, 22, 0.4), (60, 70, 36, 30, 1.2), (64, 60, 44, 16, 2.6)]
-    ds = YOLODataset(obb_dataset(rects), imgsz=128, task="obb", augment=True, verbose=False, cache_labels=False,
-                     hyp=dict(**NO_COLOUR, **hyp))
+    ds = YOLODataset(
+        obb_dataset(rects),
+        imgsz=128,
+        task="obb",
+        augment=True,
+        verbose=False,
+        cache_labels=False,
+        hyp=dict(**NO_COLOUR, **hyp),
+    )
     for seed in range(4):
         ds.reseed(seed)
         for i in range(len(rects)):
@@ -157,8 +182,15 @@ def test_obb_augment_box_matches_drawn_rectangle(obb_dataset, mask_of, hyp):
 
 def test_obb_mosaic_boxes_cover_drawn_pixels(obb_dataset, mask_of):
     rects = [(64, 64, 56, 24, 0.5), (50, 60, 40, 30, 1.0), (70, 70, 60, 20, 2.0), (64, 64, 30, 30, 0.2)]
-    ds = YOLODataset(obb_dataset(rects), imgsz=128, task="obb", augment=True, verbose=False, cache_labels=False,
-                     hyp=dict(mosaic=1.0, degrees=10.0, **NO_COLOUR))
+    ds = YOLODataset(
+        obb_dataset(rects),
+        imgsz=128,
+        task="obb",
+        augment=True,
+        verbose=False,
+        cache_labels=False,
+        hyp=dict(mosaic=1.0, degrees=10.0, **NO_COLOUR),
+    )
     seen = 0
     for seed in range(6):
         ds.reseed(seed)
@@ -184,8 +216,9 @@ def test_warp_image_matches_point_transform():
         centre = apply_affine(np.array([[[42.0, 22.0]] * 4], np.float32), m)[0, 0]
         ys, xs = np.nonzero(out[..., 0] > 0)
         weights = out[ys, xs, 0]
-        np.testing.assert_allclose([np.average(xs + 0.5, weights=weights), np.average(ys + 0.5, weights=weights)],
-                                   centre, atol=0.35)
+        np.testing.assert_allclose(
+            [np.average(xs + 0.5, weights=weights), np.average(ys + 0.5, weights=weights)], centre, atol=0.35
+        )
 
 
 def test_crop_boxes_rules():

@@ -17,8 +17,16 @@ CONFIGS = sorted((Path(__file__).resolve().parents[2] / "configs" / "data").glob
 
 def test_configs_exist():
     names = {p.stem for p in CONFIGS}
-    assert {"uad", "uad-obstacle", "dronevehicle", "kitti", "pursuit-uav", "landing", "synth-uad",
-            "synth-landing"} <= names
+    assert {
+        "uad",
+        "uad-obstacle",
+        "dronevehicle",
+        "kitti",
+        "pursuit-uav",
+        "landing",
+        "synth-uad",
+        "synth-landing",
+    } <= names
 
 
 @pytest.mark.parametrize("cfg", CONFIGS, ids=lambda p: p.stem)

@@ -25,8 +25,10 @@ def _rows(label_file: Path) -> np.ndarray:
 
 VOC_XML = """<annotation><filename>{name}</filename><size><width>200</width><height>100</height><depth>3</depth></size>
 {objects}</annotation>"""
-BND = "<object><name>{n}</name><difficult>{d}</difficult><bndbox><xmin>{a}</xmin><ymin>{b}</ymin>" \
-      "<xmax>{c}</xmax><ymax>{e}</ymax></bndbox></object>"
+BND = (
+    "<object><name>{n}</name><difficult>{d}</difficult><bndbox><xmin>{a}</xmin><ymin>{b}</ymin>"
+    "<xmax>{c}</xmax><ymax>{e}</ymax></bndbox></object>"
+)
 
 
 def test_voc_boxes_splits_names_and_difficult(tmp_path):
@@ -36,8 +38,9 @@ def test_voc_boxes_splits_names_and_difficult(tmp_path):
     objs_a = BND.format(n="dog", d=0, a=11, b=21, c=60, e=80) + BND.format(n="cat", d=1, a=1, b=1, c=200, e=100)
     (voc / "Annotations").mkdir()
     (voc / "Annotations" / "a.xml").write_text(VOC_XML.format(name="a.jpg", objects=objs_a))
-    (voc / "Annotations" / "b.xml").write_text(VOC_XML.format(name="b.jpg", objects=BND.format(n="cat", d=0, a=101,
-                                                                                             b=51, c=150, e=100)))
+    (voc / "Annotations" / "b.xml").write_text(
+        VOC_XML.format(name="b.jpg", objects=BND.format(n="cat", d=0, a=101, b=51, c=150, e=100))
+    )
     (voc / "ImageSets" / "Main").mkdir(parents=True)
     (voc / "ImageSets" / "Main" / "train.txt").write_text("a\n")
     (voc / "ImageSets" / "Main" / "val.txt").write_text("b\n")
@@ -58,7 +61,8 @@ def test_voc_split_by_split_conversion_adds_up(tmp_path):
         for i in range(n):
             _img(root / "JPEGImages" / f"{split}{i}.jpg", 200, 100)
             (root / "Annotations" / f"{split}{i}.xml").write_text(
-                VOC_XML.format(name=f"{split}{i}.jpg", objects=BND.format(n="car", d=0, a=1, b=1, c=20, e=20)))
+                VOC_XML.format(name=f"{split}{i}.jpg", objects=BND.format(n="car", d=0, a=1, b=1, c=20, e=20))
+            )
         yml = convert_voc(root, tmp_path / "out", splits=split, names=["car"])
     d = load_dataset_yaml(yml)
     assert len(d["train"]) == 2 and len(d["val"]) == 1
@@ -67,10 +71,14 @@ def test_voc_split_by_split_conversion_adds_up(tmp_path):
 def test_voc_rotated_and_polygon_to_obb(tmp_path):
     voc = tmp_path / "rot"
     _img(voc / "JPEGImages" / "p.png", 100, 100)
-    rob = "<object><name>mark</name><robndbox><cx>50</cx><cy>40</cy><w>20</w><h>10</h>" \
-          f"<angle>{np.pi / 2}</angle></robndbox></object>"
-    poly = "<object><name>vehicle</name><polygon><x1>10</x1><y1>10</y1><x2>30</x2><y2>10</y2><x3>30</x3>" \
-           "<y3>20</y3><x4>10</x4><y4>20</y4></polygon></object>"
+    rob = (
+        "<object><name>mark</name><robndbox><cx>50</cx><cy>40</cy><w>20</w><h>10</h>"
+        f"<angle>{np.pi / 2}</angle></robndbox></object>"
+    )
+    poly = (
+        "<object><name>vehicle</name><polygon><x1>10</x1><y1>10</y1><x2>30</x2><y2>10</y2><x3>30</x3>"
+        "<y3>20</y3><x4>10</x4><y4>20</y4></polygon></object>"
+    )
     (voc / "Annotations").mkdir()
     (voc / "Annotations" / "p.xml").write_text(VOC_XML.replace("200", "100").format(name="p.png", objects=rob + poly))
     yml = convert_voc(voc, tmp_path / "out", task="obb", names=["vehicle", "mark"])
@@ -106,12 +114,15 @@ def test_coco_categories_with_gaps_and_crowd(tmp_path):
 
 def test_coco_class_map_merges(tmp_path):
     _img(tmp_path / "imgs" / "x.jpg", 10, 10)
-    coco = {"images": [{"id": 1, "file_name": "x.jpg", "width": 10, "height": 10}],
-            "categories": [{"id": 1, "name": "car"}, {"id": 2, "name": "van"}, {"id": 3, "name": "tree"}],
-            "annotations": [{"id": i, "image_id": 1, "category_id": i, "bbox": [1, 1, 2, 2]} for i in (1, 2, 3)]}
+    coco = {
+        "images": [{"id": 1, "file_name": "x.jpg", "width": 10, "height": 10}],
+        "categories": [{"id": 1, "name": "car"}, {"id": 2, "name": "van"}, {"id": 3, "name": "tree"}],
+        "annotations": [{"id": i, "image_id": 1, "category_id": i, "bbox": [1, 1, 2, 2]} for i in (1, 2, 3)],
+    }
     (tmp_path / "a.json").write_text(json.dumps(coco))
-    yml = convert_coco(tmp_path / "o", {"train": (tmp_path / "a.json", tmp_path / "imgs")},
-                       class_map={"van": "car", "tree": None})
+    yml = convert_coco(
+        tmp_path / "o", {"train": (tmp_path / "a.json", tmp_path / "imgs")}, class_map={"van": "car", "tree": None}
+    )
     assert load_dataset_yaml(yml)["names"] == ["car"]
     assert _rows(tmp_path / "o/labels/train/x.txt")[:, 0].tolist() == [0, 0]
 
@@ -128,8 +139,9 @@ def test_dota(tmp_path):
     yml = convert_dota(root, tmp_path / "out", skip_difficult=True)
     d = load_dataset_yaml(yml)
     assert d["names"] == ["small-vehicle"] and d["val"] is None
-    np.testing.assert_allclose(_rows(tmp_path / "out/labels/train/P0001.txt"),
-                               [[0, 0.1, 0.1, 0.3, 0.1, 0.3, 0.3, 0.1, 0.3]])
+    np.testing.assert_allclose(
+        _rows(tmp_path / "out/labels/train/P0001.txt"), [[0, 0.1, 0.1, 0.3, 0.1, 0.3, 0.3, 0.1, 0.3]]
+    )
     (root / "train" / "labelTxt" / "P0001.txt").write_text("1 2 3 small-vehicle\n")
     with pytest.raises(ValueError, match="P0001.txt:1"):
         convert_dota(root, tmp_path / "out2")
@@ -146,8 +158,10 @@ def test_kitti_and_visdrone(tmp_path):
     yml = convert_kitti(tmp_path / "kitti", tmp_path / "k", val_fraction=0.3, seed=1)
     d = load_dataset_yaml(yml)
     assert len(d["train"]) + len(d["val"]) == 10 and d["names"][0] == "Car"
-    np.testing.assert_allclose(_rows(tmp_path / "k/labels" / d["train"][0].parent.name / (d["train"][0].stem + ".txt")),
-                               [[0, 0.2, 0.3, 0.2, 0.4]])
+    np.testing.assert_allclose(
+        _rows(tmp_path / "k/labels" / d["train"][0].parent.name / (d["train"][0].stem + ".txt")),
+        [[0, 0.2, 0.3, 0.2, 0.4]],
+    )
     vis = tmp_path / "VisDrone2019-DET-val"
     _img(vis / "images" / "0001.jpg", 100, 100)
     (vis / "annotations").mkdir()

@@ -37,8 +37,9 @@ def test_labels_attribute_holds_original_normalised_labels(rect_dataset):
     ds = YOLODataset(rect_dataset(BOXES), imgsz=64, verbose=False, cache_labels=False)
     lab = ds.labels[1]
     x1, y1, x2, y2 = BOXES[1]
-    np.testing.assert_allclose(lab["bboxes"][0], [(x1 + x2) / 256, (y1 + y2) / 192, (x2 - x1) / 128, (y2 - y1) / 96],
-                               atol=1e-5)
+    np.testing.assert_allclose(
+        lab["bboxes"][0], [(x1 + x2) / 256, (y1 + y2) / 192, (x2 - x1) / 128, (y2 - y1) / 96], atol=1e-5
+    )
     assert lab["cls"].shape == (1, 1) and lab["cls"][0, 0] == 1 and lab["ori_shape"] == (96, 128)
     assert lab["im_file"] == ds.im_files[1]
 
@@ -56,8 +57,14 @@ def test_collate(rect_dataset):
 
 def test_close_mosaic_switches_off_mosaic_and_mixup(rect_dataset):
     big = [(5, 5, 120, 90)] * 4  # every image one large box: a mosaic shows several
-    ds = YOLODataset(rect_dataset(big), imgsz=64, augment=True, verbose=False, cache_labels=False,
-                     hyp=dict(mosaic=1.0, mixup=0.5, scale=0.0, translate=0.0))
+    ds = YOLODataset(
+        rect_dataset(big),
+        imgsz=64,
+        augment=True,
+        verbose=False,
+        cache_labels=False,
+        hyp=dict(mosaic=1.0, mixup=0.5, scale=0.0, translate=0.0),
+    )
     assert max(len(ds[i % 4]["cls"]) for i in range(8)) > 1
     ds.close_mosaic()
     assert not ds.mosaic_enabled
@@ -65,8 +72,14 @@ def test_close_mosaic_switches_off_mosaic_and_mixup(rect_dataset):
 
 
 def test_mixup_adds_the_second_samples_boxes(rect_dataset):
-    ds = YOLODataset(rect_dataset([(5, 5, 120, 90)] * 4), imgsz=64, augment=True, verbose=False,
-                     cache_labels=False, hyp=dict(mosaic=0.0, mixup=1.0, scale=0.0, translate=0.0))
+    ds = YOLODataset(
+        rect_dataset([(5, 5, 120, 90)] * 4),
+        imgsz=64,
+        augment=True,
+        verbose=False,
+        cache_labels=False,
+        hyp=dict(mosaic=0.0, mixup=1.0, scale=0.0, translate=0.0),
+    )
     assert all(len(ds[i]["cls"]) == 2 for i in range(4))
 
 
@@ -77,7 +90,7 @@ def test_rect_mode_batch_shapes(rect_dataset, tmp_path):
     assert (np.diff(aspects) >= 0).all()  # sorted by aspect ratio
     shapes = [tuple(ds[i]["img"].shape[1:]) for i in range(len(ds))]
     for b in range(len(ds.batch_shapes)):
-        assert len(set(shapes[2 * b:2 * b + 2])) == 1
+        assert len(set(shapes[2 * b : 2 * b + 2])) == 1
         assert all(v % 32 == 0 for v in shapes[2 * b])
     assert shapes[-1] == (96, 64)  # portrait 128 x 64 at long side 64 -> 64 x 32, + pad, stride 32
     assert shapes[0] == (64, 96)  # landscape 96 x 128 -> 48 x 64 (+ half a stride) -> 64 x 96
@@ -128,8 +141,9 @@ def test_label_cache_hit_and_invalidation(rect_dataset, capsys):
     second = YOLODataset(paths, imgsz=64)
     assert second.from_cache
     assert "from the label cache" in capsys.readouterr().out
-    np.testing.assert_array_equal(np.concatenate([x["bboxes"] for x in first.labels]),
-                                  np.concatenate([x["bboxes"] for x in second.labels]))
+    np.testing.assert_array_equal(
+        np.concatenate([x["bboxes"] for x in first.labels]), np.concatenate([x["bboxes"] for x in second.labels])
+    )
     label = img2label_paths(paths)[0]
     label.write_text("3 0.5 0.5 0.25 0.25\n")
     os.utime(label, ns=(time.time_ns(), time.time_ns() + 10**9))  # a visibly newer mtime

@@ -17,37 +17,54 @@ def _img(path, h=40, w=60):
 
 
 def test_parse_detect_rules_by_hand():
-    text = "\n".join([
-        "0 0.5 0.5 0.2 0.4",  # fine
-        "0 0.5 0.5 0.2 0.4",  # duplicate
-        "1 0.99 0.5 0.04 0.2",  # x2 = 1.01: clipped to 1 -> cx 0.985, w 0.03
-        "2 0.5 0.5 0.2",  # 4 columns
-        "x 0.5 0.5 0.2 0.2",  # non-numeric
-        "1 nan 0.5 0.2 0.2",  # non-finite
-        "1.5 0.5 0.5 0.2 0.2",  # non-integer class
-        "-1 0.5 0.5 0.2 0.2",  # negative class
-        "7 0.5 0.5 0.2 0.2",  # class >= nc
-        "0 1.5 0.5 0.2 0.2",  # far out
-        "0 0.5 0.5 0.0 0.2",  # zero width
-        "3 0.1 0.1 0.3 0.1 0.3 0.3",  # a polygon: its hull x 0.1..0.3, y 0.1..0.3
-        "",
-    ])
+    text = "\n".join(
+        [
+            "0 0.5 0.5 0.2 0.4",  # fine
+            "0 0.5 0.5 0.2 0.4",  # duplicate
+            "1 0.99 0.5 0.04 0.2",  # x2 = 1.01: clipped to 1 -> cx 0.985, w 0.03
+            "2 0.5 0.5 0.2",  # 4 columns
+            "x 0.5 0.5 0.2 0.2",  # non-numeric
+            "1 nan 0.5 0.2 0.2",  # non-finite
+            "1.5 0.5 0.5 0.2 0.2",  # non-integer class
+            "-1 0.5 0.5 0.2 0.2",  # negative class
+            "7 0.5 0.5 0.2 0.2",  # class >= nc
+            "0 1.5 0.5 0.2 0.2",  # far out
+            "0 0.5 0.5 0.0 0.2",  # zero width
+            "3 0.1 0.1 0.3 0.1 0.3 0.3",  # a polygon: its hull x 0.1..0.3, y 0.1..0.3
+            "",
+        ]
+    )
     labels, problems = parse_label_text(text, "detect", nc=4)
     kinds = sorted(k for k, _ in problems)
-    assert kinds == sorted(["duplicate", "clipped", "wrong_columns", "non_numeric", "non_numeric", "bad_class",
-                            "bad_class", "bad_class", "out_of_bounds", "degenerate"])
-    np.testing.assert_allclose(labels, [[0, 0.5, 0.5, 0.2, 0.4], [1, 0.985, 0.5, 0.03, 0.2],
-                                        [3, 0.2, 0.2, 0.2, 0.2]], atol=1e-6)
+    assert kinds == sorted(
+        [
+            "duplicate",
+            "clipped",
+            "wrong_columns",
+            "non_numeric",
+            "non_numeric",
+            "bad_class",
+            "bad_class",
+            "bad_class",
+            "out_of_bounds",
+            "degenerate",
+        ]
+    )
+    np.testing.assert_allclose(
+        labels, [[0, 0.5, 0.5, 0.2, 0.4], [1, 0.985, 0.5, 0.03, 0.2], [3, 0.2, 0.2, 0.2, 0.2]], atol=1e-6
+    )
 
 
 def test_parse_obb_rules_by_hand():
-    text = "\n".join([
-        "0 0.1 0.1 0.3 0.1 0.3 0.2 0.1 0.2",
-        "1 -0.02 0.1 0.3 0.1 0.3 0.2 -0.02 0.2",  # slightly out: kept as is for rotated boxes
-        "1 0.1 0.1 0.3 0.1 0.3 0.2",  # 7 columns
-        "0 0.5 0.5 0.5 0.5 0.5 0.5 0.5 0.5",  # zero area
-        "0 0.1 0.1 2.3 0.1 0.3 0.2 0.1 0.2",  # far out
-    ])
+    text = "\n".join(
+        [
+            "0 0.1 0.1 0.3 0.1 0.3 0.2 0.1 0.2",
+            "1 -0.02 0.1 0.3 0.1 0.3 0.2 -0.02 0.2",  # slightly out: kept as is for rotated boxes
+            "1 0.1 0.1 0.3 0.1 0.3 0.2",  # 7 columns
+            "0 0.5 0.5 0.5 0.5 0.5 0.5 0.5 0.5",  # zero area
+            "0 0.1 0.1 2.3 0.1 0.3 0.2 0.1 0.2",  # far out
+        ]
+    )
     labels, problems = parse_label_text(text, "obb", nc=2)
     assert sorted(k for k, _ in problems) == ["degenerate", "out_of_bounds", "wrong_columns"]
     assert labels.shape == (2, 9) and labels[1, 1] == pytest.approx(-0.02)
@@ -89,17 +106,46 @@ def test_dataset_survives_every_kind_and_reports_once(tmp_path, capsys):
     ds = YOLODataset(img_dir, imgsz=64, nc=2, cache_labels=False)
     out = capsys.readouterr().out
     assert out.count("11 images, 10 usable") == 1
-    assert ds.report.counts == {"corrupt_image": 1, "missing_label": 1, "empty_label": 1, "wrong_columns": 1,
-                                "non_numeric": 1, "bad_class": 1, "clipped": 1, "out_of_bounds": 1,
-                                "degenerate": 1, "duplicate": 1}
-    for name in ("broken.jpg", "nolabel.png", "empty.txt", "cols.txt", "nonnum.txt", "cls.txt", "clip.txt",
-                 "far.txt", "zero.txt", "dup.txt"):
+    assert ds.report.counts == {
+        "corrupt_image": 1,
+        "missing_label": 1,
+        "empty_label": 1,
+        "wrong_columns": 1,
+        "non_numeric": 1,
+        "bad_class": 1,
+        "clipped": 1,
+        "out_of_bounds": 1,
+        "degenerate": 1,
+        "duplicate": 1,
+    }
+    for name in (
+        "broken.jpg",
+        "nolabel.png",
+        "empty.txt",
+        "cols.txt",
+        "nonnum.txt",
+        "cls.txt",
+        "clip.txt",
+        "far.txt",
+        "zero.txt",
+        "dup.txt",
+    ):
         assert name in out
     assert ds.report.files("corrupt_image") == [str(img_dir / "broken.jpg")]
     assert len(ds) == 10 and not any("broken" in f for f in ds.im_files)
     counts = {f.split("/")[-1].split(".")[0]: len(lab["cls"]) for f, lab in zip(ds.im_files, ds.labels)}
-    assert counts == {"clip": 1, "cls": 0, "cols": 1, "dup": 1, "empty": 0, "far": 0, "good": 1, "nolabel": 0,
-                      "nonnum": 0, "zero": 0}
+    assert counts == {
+        "clip": 1,
+        "cls": 0,
+        "cols": 1,
+        "dup": 1,
+        "empty": 0,
+        "far": 0,
+        "good": 1,
+        "nolabel": 0,
+        "nonnum": 0,
+        "zero": 0,
+    }
     for i in range(len(ds)):  # every image, background ones included, yields a sample
         s = ds[i]
         assert s["bboxes"].shape == (counts[s["im_file"].split("/")[-1].split(".")[0]], 4)

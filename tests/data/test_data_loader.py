@@ -12,8 +12,14 @@ BIG = [(5, 5, 120, 90)] * 6  # one large box per image: a mosaic sample holds se
 
 @pytest.fixture
 def train_set(rect_dataset):
-    return YOLODataset(rect_dataset(BIG), imgsz=64, augment=True, verbose=False, cache_labels=False,
-                       hyp=dict(mosaic=1.0, scale=0.0, translate=0.0))
+    return YOLODataset(
+        rect_dataset(BIG),
+        imgsz=64,
+        augment=True,
+        verbose=False,
+        cache_labels=False,
+        hyp=dict(mosaic=1.0, scale=0.0, translate=0.0),
+    )
 
 
 def _epoch(loader):

@@ -70,7 +70,7 @@ def test_uad_objects_draw_where_labelled():
             if x2 - x1 >= 4 and y2 - y1 >= 4:
                 inside.append(g[y1:y2, x1:x2].std())
                 rx, ry = rng.integers(0, 128 - (x2 - x1) + 1), rng.integers(0, 128 - (y2 - y1) + 1)
-                rand.append(g[ry:ry + y2 - y1, rx:rx + x2 - x1].std())
+                rand.append(g[ry : ry + y2 - y1, rx : rx + x2 - x1].std())
     assert np.mean(inside) > np.mean(rand)
 
 
@@ -79,7 +79,7 @@ def test_instance_boxes_against_loop():
     idmap = np.zeros((40, 50), np.uint8)
     for k in range(1, 6):
         x, y = rng.integers(0, 45), rng.integers(0, 35)
-        idmap[y:y + rng.integers(1, 6), x:x + rng.integers(1, 6)] = k
+        idmap[y : y + rng.integers(1, 6), x : x + rng.integers(1, 6)] = k
     boxes, counts = instance_boxes(idmap, 6)
     for k in range(1, 7):
         ys, xs = np.nonzero(idmap == k)
@@ -98,8 +98,9 @@ def test_landing_scene_labels_are_rectangles_inside_image():
         assert (pts >= -1e-6).all() and (pts <= 1 + 1e-6).all()
         px = pts * [128, 96]
         e1, e2 = px[:, 1] - px[:, 0], px[:, 2] - px[:, 1]
-        assert np.abs((e1 * e2).sum(-1)).max(initial=0) < 1e-2 * (np.linalg.norm(e1, axis=-1) *
-                                                                 np.linalg.norm(e2, axis=-1)).max(initial=1)
+        assert np.abs((e1 * e2).sum(-1)).max(initial=0) < 1e-2 * (
+            np.linalg.norm(e1, axis=-1) * np.linalg.norm(e2, axis=-1)
+        ).max(initial=1)
         marks += int((lab[:, 0] == 1).sum())
         m = lab[:, 0] == 1  # the mark is a square
         np.testing.assert_allclose(np.linalg.norm(e1[m], axis=-1), np.linalg.norm(e2[m], axis=-1), rtol=1e-3)
@@ -150,8 +151,10 @@ def test_default_dataset_uses_env_root(tmp_path, monkeypatch):
 
 
 def test_cli(tmp_path, capsys):
-    assert synth_main(["uad", str(tmp_path / "u"), "--n-train", "2", "--n-val", "1", "--imgsz", "64",
-                       "--merge-classes"]) == 0
+    assert (
+        synth_main(["uad", str(tmp_path / "u"), "--n-train", "2", "--n-val", "1", "--imgsz", "64", "--merge-classes"])
+        == 0
+    )
     out = capsys.readouterr().out
     assert str(tmp_path / "u" / "data.yaml") in out
     assert load_dataset_yaml(tmp_path / "u" / "data.yaml")["names"] == ["obstacle"]

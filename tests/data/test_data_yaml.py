@@ -54,18 +54,21 @@ def test_path_defaults_to_yaml_folder_and_names_list(tmp_path):
     assert d["path"] == tmp_path.resolve() and d["names"] == ["x"] and d["extra_key"] == 5
 
 
-@pytest.mark.parametrize("body, message", [
-    ("train: images/train\nnames: [a]", "key 'train'.*does not exist"),
-    ("train: empty\nnames: [a]", "key 'train': no images found"),
-    ("train: images\n", "key 'names' is missing"),
-    ("train: images\nnames: {0: a, 2: b}", "key 'names': ids must be 0..1"),
-    ("train: images\nnames: 5", "key 'names': expected a list"),
-    ("names: [a]", "needs a 'train' or 'val' key"),
-    ("train: images\nnames: [a]\nnc: 3", "key 'nc'"),
-    ("train: [images, 5]\nnames: [a]", "key 'train': expected a path"),
-    ("- just a list", "mapping at the top level"),
-    ("train: [unclosed", "not valid YAML"),
-])
+@pytest.mark.parametrize(
+    "body, message",
+    [
+        ("train: images/train\nnames: [a]", "key 'train'.*does not exist"),
+        ("train: empty\nnames: [a]", "key 'train': no images found"),
+        ("train: images\n", "key 'names' is missing"),
+        ("train: images\nnames: {0: a, 2: b}", "key 'names': ids must be 0..1"),
+        ("train: images\nnames: 5", "key 'names': expected a list"),
+        ("names: [a]", "needs a 'train' or 'val' key"),
+        ("train: images\nnames: [a]\nnc: 3", "key 'nc'"),
+        ("train: [images, 5]\nnames: [a]", "key 'train': expected a path"),
+        ("- just a list", "mapping at the top level"),
+        ("train: [unclosed", "not valid YAML"),
+    ],
+)
 def test_errors_name_file_and_key(tmp_path, body, message):
     _images(tmp_path / "images", 1)
     (tmp_path / "empty").mkdir()
@@ -83,8 +86,10 @@ def test_missing_yaml(tmp_path):
 
 def test_synth_key_generates_missing_data(tmp_path):
     cfg = tmp_path / "s.yaml"
-    cfg.write_text("path: gen\ntrain: images/train\nval: images/val\nnames: [obstacle]\n"
-                   "synth: {kind: uad, n_train: 2, n_val: 1, imgsz: 64, merge_classes: true}\n")
+    cfg.write_text(
+        "path: gen\ntrain: images/train\nval: images/val\nnames: [obstacle]\n"
+        "synth: {kind: uad, n_train: 2, n_val: 1, imgsz: 64, merge_classes: true}\n"
+    )
     d = load_dataset_yaml(cfg)
     assert len(d["train"]) == 2 and len(d["val"]) == 1 and d["names"] == ["obstacle"]
     stamp = d["train"][0].stat().st_mtime_ns

@@ -48,12 +48,15 @@ def test_atomic_save_round_trips_with_plain_file_permissions(tmp_path):
     assert _mode(path) == 0o666 & ~umask
 
 
-@pytest.mark.parametrize("wrap", [
-    lambda s: s,
-    lambda s: {"model": s},
-    lambda s: {"state_dict": {f"module.{k}": v for k, v in s.items()}, "epoch": 3},
-    lambda s: {"ema": {f"_orig_mod.{k}": v for k, v in s.items()}},
-])
+@pytest.mark.parametrize(
+    "wrap",
+    [
+        lambda s: s,
+        lambda s: {"model": s},
+        lambda s: {"state_dict": {f"module.{k}": v for k, v in s.items()}, "epoch": 3},
+        lambda s: {"ema": {f"_orig_mod.{k}": v for k, v in s.items()}},
+    ],
+)
 def test_pretrained_loading_and_import_unwrap_alike(tmp_path, tiny_model, wrap):
     torch.manual_seed(0)
     src = build_model(tiny_model(), nc=2)

@@ -14,8 +14,9 @@ from uadlib.engine.loop import EpochLoop, LoopParts, LoopSettings
 from uadlib.engine.optim import build_optimizer
 from uadlib.models import build_model
 
-SETTINGS = dict(epochs=2, batch=2, nbs=2, momentum=0.9, warmup_epochs=0.0, warmup_bias_lr=0.1,
-                warmup_momentum=0.8, clip_grad=10.0)
+SETTINGS = dict(
+    epochs=2, batch=2, nbs=2, momentum=0.9, warmup_epochs=0.0, warmup_bias_lr=0.1, warmup_momentum=0.8, clip_grad=10.0
+)
 
 
 class BoxRegressor(nn.Module):
@@ -65,8 +66,14 @@ def _batches(n: int, batch: int = 2, size: int = 8, seed: int = 0) -> list[dict]
     out = []
     for _ in range(n):
         img = torch.randint(0, 255, (batch, 3, size, size), generator=g, dtype=torch.uint8)
-        out.append({"img": img, "batch_idx": torch.arange(batch).float(), "cls": torch.zeros(batch, 1),
-                    "bboxes": img.float().mean((2, 3))[:, :1].repeat(1, 4) / 255})
+        out.append(
+            {
+                "img": img,
+                "batch_idx": torch.arange(batch).float(),
+                "cls": torch.zeros(batch, 1),
+                "bboxes": img.float().mean((2, 3))[:, :1].repeat(1, 4) / 255,
+            }
+        )
     return out
 
 
@@ -74,9 +81,18 @@ def _toy_parts(n_batches=4, nan_calls=(), ema=False, **kw) -> LoopParts:
     torch.manual_seed(0)
     model = BoxRegressor()
     opt = CountingSGD(model.parameters(), lr=0.1, momentum=0.9)
-    return LoopParts(model=model, train_model=model, criterion=MeanBoxLoss(nan_calls), optimizer=opt,
-                     loader=_batches(n_batches), lr_factor=lambda epoch: 1.0, loss_names=("box_loss",),
-                     guard=NonFiniteGuard(abort_after=10), ema=ModelEMA(model, tau=1.0) if ema else None, **kw)
+    return LoopParts(
+        model=model,
+        train_model=model,
+        criterion=MeanBoxLoss(nan_calls),
+        optimizer=opt,
+        loader=_batches(n_batches),
+        lr_factor=lambda epoch: 1.0,
+        loss_names=("box_loss",),
+        guard=NonFiniteGuard(abort_after=10),
+        ema=ModelEMA(model, tau=1.0) if ema else None,
+        **kw,
+    )
 
 
 def test_one_optimizer_step_per_batch_and_the_loss_falls():
@@ -165,9 +181,17 @@ def test_a_tiny_detector_trains_on_synthetic_scenes_without_a_trainer(uad_1cls, 
     criterion = build_criterion(model, {})  # the v8 loss with its default gains
     opt = build_optimizer(model, "SGD", 0.01, 0.9, 0.0)
     ema = ModelEMA(model)
-    parts = LoopParts(model=model, train_model=model, criterion=criterion, optimizer=opt, loader=loader,
-                      lr_factor=lambda epoch: 1.0, loss_names=criterion.loss_names, guard=NonFiniteGuard(),
-                      ema=ema)
+    parts = LoopParts(
+        model=model,
+        train_model=model,
+        criterion=criterion,
+        optimizer=opt,
+        loader=loader,
+        lr_factor=lambda epoch: 1.0,
+        loss_names=criterion.loss_names,
+        guard=NonFiniteGuard(),
+        ema=ema,
+    )
     before = {k: v.clone() for k, v in model.state_dict().items()}
     loop = EpochLoop(parts, LoopSettings(**cfg))
     history = [loop.run(epoch) for epoch in range(3)]

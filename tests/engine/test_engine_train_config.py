@@ -32,8 +32,7 @@ def test_defaults_are_paper_000_section_4_2_1():
 
 def test_overrides_are_yaml_scalars():
     got = parse_overrides(["lr0=1e-3", "cos_lr=true", "weights=null", "name=run7", "device=0", "balance=[4, 1, 0.4]"])
-    assert got == {"lr0": 1e-3, "cos_lr": True, "weights": None, "name": "run7", "device": 0,
-                   "balance": [4, 1, 0.4]}
+    assert got == {"lr0": 1e-3, "cos_lr": True, "weights": None, "name": "run7", "device": 0, "balance": [4, 1, 0.4]}
     cfg = resolve_config(None, ["lr0=1e-3", "device=0", "epochs=5"])
     assert cfg["lr0"] == 1e-3 and cfg["device"] == "0" and cfg["epochs"] == 5 and isinstance(cfg["epochs"], int)
 
@@ -56,15 +55,18 @@ def test_unknown_key_in_a_recipe_names_the_file(tmp_path):
         resolve_config(recipe)
 
 
-@pytest.mark.parametrize("key, value, message", [
-    ("epochs", 0, "expected an integer >= 1"),
-    ("epochs", 2.5, "expected an integer"),
-    ("lr0", 0.0, "expected a number > 0"),
-    ("lr0", "fast", "expected a number"),
-    ("optimizer", "AdamWW", "did you mean 'AdamW'"),
-    ("cos_lr", "yes please", "expected true or false"),
-    ("mosaic", -1, "expected a number >= 0"),
-])
+@pytest.mark.parametrize(
+    "key, value, message",
+    [
+        ("epochs", 0, "expected an integer >= 1"),
+        ("epochs", 2.5, "expected an integer"),
+        ("lr0", 0.0, "expected a number > 0"),
+        ("lr0", "fast", "expected a number"),
+        ("optimizer", "AdamWW", "did you mean 'AdamW'"),
+        ("cos_lr", "yes please", "expected true or false"),
+        ("mosaic", -1, "expected a number >= 0"),
+    ],
+)
 def test_bad_values_are_rejected_with_the_key(key, value, message):
     with pytest.raises(TrainConfigError, match=rf"key '{key}'.*{message}"):
         resolve_config({key: value})
@@ -114,6 +116,9 @@ def test_shipped_recipes_resolve_by_name_from_any_folder(tmp_path, monkeypatch):
 
 def test_unknown_recipe_name_suggests_the_shipped_ones(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    with pytest.raises(TrainConfigError, match=r"quikstart.yaml is neither a file nor a shipped recipe; did you mean "
-                                                r"quickstart.yaml\?"):
+    with pytest.raises(
+        TrainConfigError,
+        match=r"quikstart.yaml is neither a file nor a shipped recipe; did you mean "
+        r"quickstart.yaml\?",
+    ):
         read_config_file("quikstart.yaml")

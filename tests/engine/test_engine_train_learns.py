@@ -17,8 +17,16 @@ from uadlib.export import detector_metadata, export_onnx
 from uadlib.models import load_model, read_checkpoint
 from uadlib.models.zoo import resolve_config
 
-NO_AUG = {"mosaic": 0.0, "hsv_h": 0.0, "hsv_s": 0.0, "hsv_v": 0.0, "translate": 0.0, "scale": 0.0, "fliplr": 0.0,
-          "close_mosaic": 0}
+NO_AUG = {
+    "mosaic": 0.0,
+    "hsv_h": 0.0,
+    "hsv_s": 0.0,
+    "hsv_v": 0.0,
+    "translate": 0.0,
+    "scale": 0.0,
+    "fliplr": 0.0,
+    "close_mosaic": 0,
+}
 
 
 def small_yolov8(width: float) -> dict:
@@ -58,16 +66,35 @@ def write_scenes(root: Path, n: int, size: int, copies: int, min_side: float = 1
                 cv2.imwrite(str(root / "images" / split / f"{name}.png"), img)
                 (root / "labels" / split / f"{name}.txt").write_text(text)
     yaml_path = root / "data.yaml"
-    yaml_path.write_text(yaml.safe_dump({"path": str(root), "train": "images/train", "val": "images/val",
-                                         "names": ["obstacle"]}))
+    yaml_path.write_text(
+        yaml.safe_dump({"path": str(root), "train": "images/train", "val": "images/val", "names": ["obstacle"]})
+    )
     return yaml_path
 
 
 def test_loss_drops_substantially(tmp_path):
     data = write_scenes(tmp_path / "scenes", n=4, size=96, copies=1)
-    run = train({"model": small_yolov8(0.0625), "data": str(data), "imgsz": 96, "epochs": 15, "batch": 4, "nbs": 4,
-                 "optimizer": "AdamW", "lr0": 0.003, "warmup_epochs": 0, "lrf": 0.1, "val": False, "workers": 0,
-                 "project": str(tmp_path / "runs"), "progress": False, "verbose": False, "plots": False, **NO_AUG})
+    run = train(
+        {
+            "model": small_yolov8(0.0625),
+            "data": str(data),
+            "imgsz": 96,
+            "epochs": 15,
+            "batch": 4,
+            "nbs": 4,
+            "optimizer": "AdamW",
+            "lr0": 0.003,
+            "warmup_epochs": 0,
+            "lrf": 0.1,
+            "val": False,
+            "workers": 0,
+            "project": str(tmp_path / "runs"),
+            "progress": False,
+            "verbose": False,
+            "plots": False,
+            **NO_AUG,
+        }
+    )
     with open(run / "results.csv", newline="") as f:
         totals = [sum(float(v) for k, v in r.items() if k.startswith("train/")) for r in csv.DictReader(f)]
     assert len(totals) == 15
@@ -79,9 +106,27 @@ def overfit(tmp_path_factory):
     """One overfitted run shared by the tests below: (run folder, validation loader)."""
     tmp = tmp_path_factory.mktemp("overfit")
     data = write_scenes(tmp / "scenes", n=6, size=128, copies=4)
-    run = train({"model": small_yolov8(0.125), "data": str(data), "imgsz": 128, "epochs": 60, "batch": 6, "nbs": 6,
-                 "optimizer": "AdamW", "lr0": 0.003, "warmup_epochs": 0, "lrf": 0.1, "patience": 0, "workers": 0,
-                 "project": str(tmp / "runs"), "progress": False, "verbose": False, "plots": False, **NO_AUG})
+    run = train(
+        {
+            "model": small_yolov8(0.125),
+            "data": str(data),
+            "imgsz": 128,
+            "epochs": 60,
+            "batch": 6,
+            "nbs": 6,
+            "optimizer": "AdamW",
+            "lr0": 0.003,
+            "warmup_epochs": 0,
+            "lrf": 0.1,
+            "patience": 0,
+            "workers": 0,
+            "project": str(tmp / "runs"),
+            "progress": False,
+            "verbose": False,
+            "plots": False,
+            **NO_AUG,
+        }
+    )
     val = YOLODataset(sorted((data.parent / "images" / "val").glob("*.png")), imgsz=128, verbose=False)
     return run, build_dataloader(val, 6, workers=0, shuffle=False)
 
@@ -101,8 +146,9 @@ def test_the_exported_model_through_the_runtime_scores_the_same_map(overfit):
     exported file give the checkpoint's mAP50 and mAP50-95 within 0.002."""
     run, loader = overfit
     model = load_model(run / "weights" / "best.pt").eval()
-    path = export_onnx(model, torch.zeros(1, 3, 128, 128), run / "weights" / "best.onnx",
-                       metadata=detector_metadata(model, 128))
+    path = export_onnx(
+        model, torch.zeros(1, 3, 128, 128), run / "weights" / "best.onnx", metadata=detector_metadata(model, 128)
+    )
     onnx_model = OnnxDetector(path)
     torch_metrics, onnx_metrics = validate(model, loader, verbose=False), validate(onnx_model, loader, verbose=False)
     assert torch_metrics["map50"] >= 0.9

@@ -21,9 +21,21 @@ def data(uad_1cls):
 
 
 def base_cfg(dataset, tmp_path, **kw):
-    cfg = {"model": tiny_model(), "data": str(dataset), "imgsz": 64, "epochs": 2, "batch": 4, "nbs": 4, "workers": 0,
-           "project": str(tmp_path / "runs"), "progress": False, "verbose": False, "plots": False,
-           "warmup_epochs": 0.05, "close_mosaic": 1}
+    cfg = {
+        "model": tiny_model(),
+        "data": str(dataset),
+        "imgsz": 64,
+        "epochs": 2,
+        "batch": 4,
+        "nbs": 4,
+        "workers": 0,
+        "project": str(tmp_path / "runs"),
+        "progress": False,
+        "verbose": False,
+        "plots": False,
+        "warmup_epochs": 0.05,
+        "close_mosaic": 1,
+    }
     cfg.update(kw)
     return cfg
 
@@ -39,8 +51,16 @@ def test_run_directory_and_checkpoints(data, tmp_path):
     assert {"args.yaml", "results.csv", "results.png", "weights"} <= {p.name for p in run.iterdir()}
     log = rows(run)
     assert [int(r["epoch"]) for r in log] == [1, 2]
-    assert {"train/box_loss", "train/cls_loss", "train/dfl_loss", "metrics/mAP50", "metrics/mAP50-95",
-            "lr/pg0", "lr/pg2", "time"} <= set(log[0])
+    assert {
+        "train/box_loss",
+        "train/cls_loss",
+        "train/dfl_loss",
+        "metrics/mAP50",
+        "metrics/mAP50-95",
+        "lr/pg0",
+        "lr/pg2",
+        "time",
+    } <= set(log[0])
     ckpt = torch.load(run / "weights" / "last.pt", weights_only=True)  # plain data only
     st = ckpt["train_state"]
     assert ckpt["epoch"] == 1 and st["epoch"] == 1 and st["cfg"]["epochs"] == 2
@@ -81,8 +101,7 @@ def test_resume_continues_exactly(data, tmp_path, monkeypatch):
     assert b["epoch"] == 1
     for key in a["model"]:
         torch.testing.assert_close(b["model"][key], a["model"][key], rtol=1e-6, atol=1e-7)
-        torch.testing.assert_close(b["train_state"]["model"][key], a["train_state"]["model"][key], rtol=1e-6,
-                                   atol=1e-7)
+        torch.testing.assert_close(b["train_state"]["model"][key], a["train_state"]["model"][key], rtol=1e-6, atol=1e-7)
     assert b["train_state"]["ema"]["updates"] == a["train_state"]["ema"]["updates"]
     ra, rb = rows(straight), rows(cut)
     assert len(rb) == 2
@@ -148,8 +167,7 @@ def test_persistent_non_finite_loss_aborts_with_a_clear_message(data, tmp_path):
 def test_early_stopping_and_best_by_fitness(data, tmp_path):
     tr = Trainer(base_cfg(data, tmp_path, epochs=6, patience=2)).setup()
     fitness = iter([0.3, 0.5, 0.4, 0.45, 0.9, 1.0])
-    tr._validate = lambda: {"map50": 0.0, "map50_95": 0.0, "mp": 0.0, "mr": 0.0, "f1": 0.0,
-                            "fitness": next(fitness)}
+    tr._validate = lambda: {"map50": 0.0, "map50_95": 0.0, "mp": 0.0, "mr": 0.0, "f1": 0.0, "fitness": next(fitness)}
     run = tr.fit()
     assert [float(r["metrics/fitness"]) for r in rows(run)] == [0.3, 0.5, 0.4, 0.45]  # 2 epochs without gain
     assert read_checkpoint(run / "weights" / "best.pt")["epoch"] == 1

@@ -19,9 +19,21 @@ from .conftest import tiny_model_config
 
 
 def _cfg(data, tmp_path, **kw):
-    cfg = {"model": tiny_model_config(), "data": str(data), "imgsz": 64, "epochs": 1, "batch": 4, "nbs": 4,
-           "workers": 0, "project": str(tmp_path / "runs"), "progress": False, "verbose": False, "plots": False,
-           "warmup_epochs": 0.0, "val": False}
+    cfg = {
+        "model": tiny_model_config(),
+        "data": str(data),
+        "imgsz": 64,
+        "epochs": 1,
+        "batch": 4,
+        "nbs": 4,
+        "workers": 0,
+        "project": str(tmp_path / "runs"),
+        "progress": False,
+        "verbose": False,
+        "plots": False,
+        "warmup_epochs": 0.0,
+        "val": False,
+    }
     cfg.update(kw)
     return cfg
 
@@ -34,8 +46,21 @@ def single_cls_run(uad_4cls, tmp_path_factory):
 
 
 def _val(ckpt, tmp_path, *extra):
-    return val_main([str(ckpt), "--imgsz", "64", "--batch", "4", "--workers", "0", "--project",
-                     str(tmp_path / "val"), "--no-plots", *extra])
+    return val_main(
+        [
+            str(ckpt),
+            "--imgsz",
+            "64",
+            "--batch",
+            "4",
+            "--workers",
+            "0",
+            "--project",
+            str(tmp_path / "val"),
+            "--no-plots",
+            *extra,
+        ]
+    )
 
 
 def test_the_checkpoint_records_its_training_data_and_single_cls(single_cls_run, uad_4cls):
@@ -63,8 +88,9 @@ def test_a_checkpoint_without_the_record_falls_back_on_its_train_args(single_cls
     assert "as one class" in capsys.readouterr().out
 
 
-def test_an_explicit_flag_overrides_the_checkpoint_and_a_class_mismatch_is_refused(single_cls_run, uad_4cls,
-                                                                                  tmp_path, capsys):
+def test_an_explicit_flag_overrides_the_checkpoint_and_a_class_mismatch_is_refused(
+    single_cls_run, uad_4cls, tmp_path, capsys
+):
     best = single_cls_run / "weights" / "best.pt"
     assert _val(best, tmp_path, "--no-single-cls") == 2
     err = capsys.readouterr().err.strip()
@@ -93,10 +119,10 @@ def test_the_validator_refuses_names_of_another_count_unless_single_cls(uad_4cls
     with pytest.raises(ClassCountMismatch, match="the model predicts 1 class but the data has 4 classes") as e:
         validate(model, loader, names=d["names"], verbose=False)
     assert (e.value.model_nc, e.value.data_nc) == (1, 4)
-    collapsed = build_dataloader(YOLODataset(d["val"], imgsz=64, single_cls=True, verbose=False), 4, workers=0,
-                                 shuffle=False)
-    r = validate(build_model(tiny_model(), nc=4).eval(), collapsed, names=["obstacle"], single_cls=True,
-                 verbose=False)
+    collapsed = build_dataloader(
+        YOLODataset(d["val"], imgsz=64, single_cls=True, verbose=False), 4, workers=0, shuffle=False
+    )
+    r = validate(build_model(tiny_model(), nc=4).eval(), collapsed, names=["obstacle"], single_cls=True, verbose=False)
     assert r["n_images"] == 4 and len(r["per_class_ap50"]) == 1
     four = build_dataloader(YOLODataset(d["val"], imgsz=64, nc=4, verbose=False), 4, workers=0, shuffle=False)
     r4 = validate(build_model(tiny_model(), nc=4).eval(), four, single_cls=True, verbose=False)  # 4-class labels

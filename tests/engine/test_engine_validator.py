@@ -79,8 +79,9 @@ def test_perfect_predictions_score_one_in_original_pixels(tmp_path, task):
     preds = json.loads((tmp_path / "val" / "predictions.json").read_text())
     if task == "detect":  # boxes are back in the 96x72 originals
         got = sorted((p["image_id"], p["category_id"], *p["bbox"]) for p in preds)
-        want = sorted((k, int(c), b[0], b[1], b[2] - b[0], b[3] - b[1]) for k, (bs, cs) in truth.items()
-                      for b, c in zip(bs, cs))
+        want = sorted(
+            (k, int(c), b[0], b[1], b[2] - b[0], b[3] - b[1]) for k, (bs, cs) in truth.items() for b, c in zip(bs, cs)
+        )
         for g, w in zip(got, want):
             assert g[:2] == w[:2] and np.allclose(g[2:], w[2:], atol=0.05)
     saved = json.loads((tmp_path / "val" / "metrics.json").read_text())
@@ -125,8 +126,22 @@ def test_uad_val_cli_writes_metrics(tmp_path, capsys):
     files, _ = _write_dataset(tmp_path / "ds")
     (tmp_path / "data.yaml").write_text(f"path: {tmp_path / 'ds'}\ntrain: images\nval: images\nnames: [a, b]\n")
     ckpt = save_checkpoint(tmp_path / "w.pt", build_model("yolov8n.yaml", nc=2))
-    rc = main([str(ckpt), "--data", str(tmp_path / "data.yaml"), "--imgsz", str(IMG), "--batch", "2",
-               "--workers", "0", "--project", str(tmp_path / "runs"), "--no-plots"])
+    rc = main(
+        [
+            str(ckpt),
+            "--data",
+            str(tmp_path / "data.yaml"),
+            "--imgsz",
+            str(IMG),
+            "--batch",
+            "2",
+            "--workers",
+            "0",
+            "--project",
+            str(tmp_path / "runs"),
+            "--no-plots",
+        ]
+    )
     assert rc == 0
     assert (tmp_path / "runs" / "exp" / "metrics.json").exists()
     assert "mAP50" in capsys.readouterr().out

@@ -72,8 +72,7 @@ def exported(models, tmp_path_factory):
             path = root / f"{name}-{precision}-{len(cache)}.onnx"
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                cache[key] = export_detector_report(models(name), path, imgsz=RECT, half=precision == "fp16",
-                                                    **kwargs)
+                cache[key] = export_detector_report(models(name), path, imgsz=RECT, half=precision == "fp16", **kwargs)
         return cache[key]
 
     return get

@@ -20,8 +20,14 @@ ROOT = Path(__file__).resolve().parents[2]
 
 def _cli(*args: str, cwd=None) -> subprocess.CompletedProcess:
     env = {**os.environ, "PYTHONPATH": str(ROOT), "OMP_NUM_THREADS": "1"}
-    return subprocess.run([sys.executable, "-m", "uadlib.cli.export", *args], capture_output=True, text=True,
-                          env=env, cwd=cwd, timeout=600)
+    return subprocess.run(
+        [sys.executable, "-m", "uadlib.cli.export", *args],
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=cwd,
+        timeout=600,
+    )
 
 
 def _one_line_error(err: str, *words: str) -> None:
@@ -86,8 +92,7 @@ def test_int8_needs_calib_and_a_good_yaml(weights, tmp_path, capsys):
     empty = tmp_path / "nothing.yaml"
     empty.write_text(f"path: {tmp_path}\ntrain: no_such_dir\nnames: [a]\n")
     _errors([str(weights), "--int8", "--calib", str(empty), "--imgsz", "64"], capsys, "does not exist")
-    _errors([str(weights), "--int8", "--calib", str(tmp_path / "absent.yaml"), "--imgsz", "64"], capsys,
-            "absent.yaml")
+    _errors([str(weights), "--int8", "--calib", str(tmp_path / "absent.yaml"), "--imgsz", "64"], capsys, "absent.yaml")
 
 
 def test_opset_too_low_and_other_mistakes(weights, capsys):

@@ -70,7 +70,7 @@ def test_deformable_convs_and_the_decode_stay_float(name, models, exported, rect
             assert n.name in keep
     # the head's own nodes (decode) are kept; its branch convs are not
     head = scope_names(model, torch.rand(1, 3, *rect))[f"model.{len(model.model) - 1}"]
-    own = [k for k in by_name if k.startswith(head + "/") and "/" not in k[len(head) + 1:]]
+    own = [k for k in by_name if k.startswith(head + "/") and "/" not in k[len(head) + 1 :]]
     assert own and set(own) <= keep
     assert not any(k.startswith(head + "/cv3") for k in keep)
 
@@ -80,8 +80,9 @@ def test_deformable_convs_and_the_decode_stay_float(name, models, exported, rect
 def test_int8_file_is_quantized_and_correlates_with_fp32(name, models, exported, calib_yaml, rect, tmp_path):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        report = export_detector_report(models(name), tmp_path / "int8.onnx", imgsz=rect, int8=True,
-                                        calib=calib_yaml, calib_images=6)
+        report = export_detector_report(
+            models(name), tmp_path / "int8.onnx", imgsz=rect, int8=True, calib=calib_yaml, calib_images=6
+        )
     meta = read_metadata(report.path)
     assert meta["precision"] == "int8" and meta["verification"]["calibration"]["images"] == 6
     proto = onnx.load(str(report.path))
@@ -98,7 +99,7 @@ def test_int8_file_is_quantized_and_correlates_with_fp32(name, models, exported,
     # an independent look on new synthetic images: int8 scores and boxes follow fp32
     images = calibration_images(calib_yaml, rect, 6)[::-1].copy()
     sess = ort.InferenceSession(str(report.path), providers=["CPUExecutionProvider"])
-    got = np.concatenate([sess.run(None, {"images": images[i:i + 1]})[0] for i in range(len(images))])
+    got = np.concatenate([sess.run(None, {"images": images[i : i + 1]})[0] for i in range(len(images))])
     fused = copy.deepcopy(models(name)).eval().fuse()
     with torch.no_grad():
         want = fused(torch.from_numpy(images)).numpy()

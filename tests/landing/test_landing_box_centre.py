@@ -21,8 +21,9 @@ def test_box_centre_untruncated_and_clipped():
     assert box_ground_centre(clipped, h, roll, pitch, cam) is None  # no size known: unusable
     # Fully in view (higher up) the edges alone give the centre, size not needed.
     px, _ = project_ground_point(corners, 2.0, roll, pitch, cam)
-    assert np.allclose(box_ground_centre(np.concatenate([px.min(0), px.max(0)]), 2.0, roll, pitch, cam), centre,
-                       atol=5e-3)
+    assert np.allclose(
+        box_ground_centre(np.concatenate([px.min(0), px.max(0)]), 2.0, roll, pitch, cam), centre, atol=5e-3
+    )
     # Both edges of an axis cut: nothing to solve from.
     assert box_ground_centre(np.array([-320.0, -240.0, 320.0, 0.0]), 1.0, 0, 0, cam, [0.25, 0.25]) is None
     assert np.allclose(rotated_half_extent(4.0, 1.8, np.pi / 2), [0.9, 2.0])

@@ -58,8 +58,13 @@ def test_limit_command_bounds_the_reference_acceleration():
 
 def _controller(n=3):
     ref = ReferenceModel([1.0, 4.0, 9.0][:n], [2.0, 4.0, 6.0][:n], n_axes=n, mass=5.7)
-    smc = SlidingModeController(ref, surface=[[2.0, 1.0], [1.0, 0.5], [3.0, 2.0]][:n],
-                                switching_gain=[2.0, 3.0, 1.5][:n], boundary_layer=[0.5, 0.2, 0.1][:n], mass=5.7)
+    smc = SlidingModeController(
+        ref,
+        surface=[[2.0, 1.0], [1.0, 0.5], [3.0, 2.0]][:n],
+        switching_gain=[2.0, 3.0, 1.5][:n],
+        boundary_layer=[0.5, 0.2, 0.1][:n],
+        mass=5.7,
+    )
     return ref, smc
 
 
@@ -122,7 +127,7 @@ def test_lyapunov_derivative_nonpositive_outside_the_boundary_layer(seed):
     # Once inside the layer the trajectory stays there (up to the integration step).
     first_in = np.argmax(~outside, axis=0)
     for axis in range(3):
-        assert np.all(np.abs(sig[first_in[axis]:, axis]) <= bound[axis] * 1.05 + 1e-6)
+        assert np.all(np.abs(sig[first_in[axis] :, axis]) <= bound[axis] * 1.05 + 1e-6)
 
 
 def test_without_disturbance_the_sliding_variable_converges_and_position_follows():
@@ -158,8 +163,9 @@ def test_rmsmc_flies_the_quadrotor_to_a_set_point_in_wind():
     params = QuadrotorParams()
     dt = 0.01
     quad = PointMassQuadrotor(params, [0.0, 0.0, 5.0])
-    ref = ReferenceModel((1.0, 1.0, 1.0), (2.0, 2.0, 2.0), n_axes=3, mass=params.mass,
-                         state=np.stack([quad.position, quad.velocity], 1))
+    ref = ReferenceModel(
+        (1.0, 1.0, 1.0), (2.0, 2.0, 2.0), n_axes=3, mass=params.mass, state=np.stack([quad.position, quad.velocity], 1)
+    )
     smc = SlidingModeController(ref, (2.0, 1.0), 2.0, 0.5, params.mass)
     target = np.array([3.0, -2.0, 6.0])
     wind = np.array([2.0, 1.0, 0.0])  # ~0.2 m/s^2 of drag disturbance at rest

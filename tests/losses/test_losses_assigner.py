@@ -95,12 +95,22 @@ def test_matches_naive(rotated, seed):
     topk, alpha, beta = 4, 0.5, 6.0
     if rotated:
         asg = RotatedTaskAlignedAssigner(3, topk, alpha, beta)
-        ref, who = _naive_assign(scores, preds, points, labels, gts, valid, topk, alpha, beta,
-                                 _inside_polygon, probiou)
+        ref, who = _naive_assign(scores, preds, points, labels, gts, valid, topk, alpha, beta, _inside_polygon, probiou)
     else:
         asg = TaskAlignedAssigner(3, topk, alpha, beta)
-        ref, who = _naive_assign(scores, preds, points, labels, gts, valid, topk, alpha, beta, _inside_aligned,
-                                 lambda x, y: aligned_iou(x, y, "ciou"))
+        ref, who = _naive_assign(
+            scores,
+            preds,
+            points,
+            labels,
+            gts,
+            valid,
+            topk,
+            alpha,
+            beta,
+            _inside_aligned,
+            lambda x, y: aligned_iou(x, y, "ciou"),
+        )
     out = asg(scores, preds, points, labels, gts, valid)
     assert torch.allclose(out.scores.double(), ref, atol=1e-6, rtol=1e-4)
     scored = ref.sum(-1) > 0
@@ -132,11 +142,21 @@ def test_single_box_hand_case():
     # One 16x16 box covering four anchor centres; the prediction at anchor (12, 12) equals the box.
     points = torch.tensor([[4.0, 4.0], [12.0, 4.0], [4.0, 12.0], [12.0, 12.0], [28.0, 28.0]])
     gt = torch.tensor([[[2.0, 2.0, 18.0, 18.0]]])
-    preds = torch.tensor([[[0.0, 0.0, 8.0, 8.0], [8.0, 0.0, 16.0, 8.0], [0.0, 8.0, 8.0, 16.0],
-                           [2.0, 2.0, 18.0, 18.0], [24.0, 24.0, 32.0, 32.0]]])
+    preds = torch.tensor(
+        [
+            [
+                [0.0, 0.0, 8.0, 8.0],
+                [8.0, 0.0, 16.0, 8.0],
+                [0.0, 8.0, 8.0, 16.0],
+                [2.0, 2.0, 18.0, 18.0],
+                [24.0, 24.0, 32.0, 32.0],
+            ]
+        ]
+    )
     scores = torch.full((1, 5, 2), 0.5)
-    out = TaskAlignedAssigner(2, topk=2)(scores, preds, points, torch.tensor([[[1.0]]]), gt,
-                                         torch.ones(1, 1, 1, dtype=torch.bool))
+    out = TaskAlignedAssigner(2, topk=2)(
+        scores, preds, points, torch.tensor([[[1.0]]]), gt, torch.ones(1, 1, 1, dtype=torch.bool)
+    )
     # anchors 0..3 are inside, anchor 4 is not; the perfect prediction has IoU 1 and the top metric
     assert out.fg[0].tolist()[4] is False
     assert out.fg[0, 3]

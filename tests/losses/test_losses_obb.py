@@ -56,8 +56,11 @@ def test_empty_and_tiny_boxes():
     total, items = loss(maps, empty)
     assert items[0] == 0 and items[2] == 0 and items[1] > 0
     total.sum().backward()
-    tiny = {"batch_idx": torch.zeros(1), "cls": torch.zeros(1, 1),
-            "bboxes": torch.tensor([[0.5, 0.5, 1.5 / 64, 0.3, 0.2]])}  # 1.5 px wide: ignored
+    tiny = {
+        "batch_idx": torch.zeros(1),
+        "cls": torch.zeros(1, 1),
+        "bboxes": torch.tensor([[0.5, 0.5, 1.5 / 64, 0.3, 0.2]]),
+    }  # 1.5 px wide: ignored
     assert torch.allclose(loss(maps, tiny)[1], items)
 
 
@@ -78,10 +81,13 @@ def test_perfect_prediction():
     flat = torch.cat((logits.flatten(1), cls, angle), 1).T[None]
     maps, start = [], 0
     for h, w in shapes:
-        maps.append(flat[..., start:start + h * w].reshape(1, -1, h, w).clone())
+        maps.append(flat[..., start : start + h * w].reshape(1, -1, h, w).clone())
         start += h * w
-    batch = {"batch_idx": torch.zeros(1), "cls": torch.tensor([[1.0]]),
-             "bboxes": torch.cat((box_px[:4] / 64, box_px[4:]))[None]}
+    batch = {
+        "batch_idx": torch.zeros(1),
+        "cls": torch.tensor([[1.0]]),
+        "bboxes": torch.cat((box_px[:4] / 64, box_px[4:]))[None],
+    }
     for kind in ("probiou", "probiou+eiou"):
         _, items = OBBLoss(_model(), iou_type=kind)(maps, batch)
         assert items[0] < 7.5 * 1e-3  # 1 - ProbIoU of identical boxes is ~sqrt(2e-7)
@@ -92,8 +98,11 @@ def test_perfect_prediction():
 
 def test_angle_logit_input():
     maps = _maps(seed=4)
-    batch = {"batch_idx": torch.tensor([0.0, 1.0]), "cls": torch.tensor([[1.0], [0.0]]),
-             "bboxes": torch.tensor([[0.4, 0.4, 0.3, 0.5, 0.3], [0.6, 0.5, 0.5, 0.2, -0.4]])}
+    batch = {
+        "batch_idx": torch.tensor([0.0, 1.0]),
+        "cls": torch.tensor([[1.0], [0.0]]),
+        "bboxes": torch.tensor([[0.4, 0.4, 0.3, 0.5, 0.3], [0.6, 0.5, 0.5, 0.2, -0.4]]),
+    }
     as_angle = [m.detach().clone() for m in maps]
     for m in as_angle:
         m[:, -1] = (m[:, -1].sigmoid() - 0.25) * math.pi

@@ -106,10 +106,20 @@ def test_ciou_variant_hand():
 @pytest.mark.parametrize("kind", ["probiou", "probiou+eiou"])
 def test_gradcheck(kind):
     g = torch.Generator().manual_seed(2)
-    p = torch.cat((torch.rand(5, 2, generator=g) * 2, torch.rand(5, 2, generator=g) * 2 + 1,
-                   torch.rand(5, 1, generator=g)), -1).double()
-    t = p + torch.cat((torch.rand(5, 2, generator=g) * 0.5, torch.rand(5, 2, generator=g) * 0.5,
-                       torch.rand(5, 1, generator=g) * 0.5), -1).double()
+    p = torch.cat(
+        (torch.rand(5, 2, generator=g) * 2, torch.rand(5, 2, generator=g) * 2 + 1, torch.rand(5, 1, generator=g)), -1
+    ).double()
+    t = (
+        p
+        + torch.cat(
+            (
+                torch.rand(5, 2, generator=g) * 0.5,
+                torch.rand(5, 2, generator=g) * 0.5,
+                torch.rand(5, 1, generator=g) * 0.5,
+            ),
+            -1,
+        ).double()
+    )
     p.requires_grad_(True)
     t.requires_grad_(True)
     assert torch.autograd.gradcheck(lambda a, b: rotated_iou(a, b, kind), (p, t))

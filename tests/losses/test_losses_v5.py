@@ -10,9 +10,13 @@ import torch.nn.functional as F
 from uadlib.losses import AnchorLoss, v5_scaled_gains
 
 # grid-unit anchors per level: only level 0's first two fit a 2.5 x 2 target (ratio < 4)
-ANCHORS = torch.tensor([[[1.0, 1.0], [2.0, 2.0], [8.0, 8.0]],
-                        [[10.0, 10.0], [12.0, 12.0], [14.0, 14.0]],
-                        [[20.0, 20.0], [24.0, 24.0], [30.0, 30.0]]])
+ANCHORS = torch.tensor(
+    [
+        [[1.0, 1.0], [2.0, 2.0], [8.0, 8.0]],
+        [[10.0, 10.0], [12.0, 12.0], [14.0, 14.0]],
+        [[20.0, 20.0], [24.0, 24.0], [30.0, 30.0]],
+    ]
+)
 
 
 def _model(nc=3):

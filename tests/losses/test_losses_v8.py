@@ -67,8 +67,11 @@ def test_empty_batch_is_class_term_only():
 
 def test_image_without_boxes_and_backward():
     maps = _maps(bs=3)
-    batch = {"batch_idx": torch.tensor([0.0, 0.0, 2.0]), "cls": torch.tensor([[1.0], [3.0], [0.0]]),
-             "bboxes": torch.tensor([[0.3, 0.3, 0.3, 0.4], [0.7, 0.6, 0.4, 0.3], [0.5, 0.5, 0.6, 0.6]])}
+    batch = {
+        "batch_idx": torch.tensor([0.0, 0.0, 2.0]),
+        "cls": torch.tensor([[1.0], [3.0], [0.0]]),
+        "bboxes": torch.tensor([[0.3, 0.3, 0.3, 0.4], [0.7, 0.6, 0.4, 0.3], [0.5, 0.5, 0.6, 0.6]]),
+    }
     total, items = DetectionLoss(_model())(maps, batch)
     assert torch.isfinite(total).all() and (items > 0).all()
     assert torch.allclose(total.detach(), items * 3)
@@ -101,7 +104,7 @@ def _perfect_maps(box_xyxy_px, nc, cls, size=64, strides=(8, 16, 32)):
     flat = torch.cat((logits.flatten(1), cls_logits), 1).T[None]  # (1, C, A)
     out, start = [], 0
     for h, w in shapes:
-        out.append(flat[..., start:start + h * w].reshape(1, -1, h, w).clone())
+        out.append(flat[..., start : start + h * w].reshape(1, -1, h, w).clone())
         start += h * w
     return out
 
@@ -109,8 +112,11 @@ def _perfect_maps(box_xyxy_px, nc, cls, size=64, strides=(8, 16, 32)):
 def test_perfect_prediction_has_near_zero_box_loss():
     box = torch.tensor([20.0, 16.0, 44.0, 40.0])  # pixels in a 64 px image
     maps = _perfect_maps(box, 4, 2)
-    batch = {"batch_idx": torch.zeros(1), "cls": torch.tensor([[2.0]]),
-             "bboxes": torch.tensor([[32.0, 28.0, 24.0, 24.0]]) / 64}
+    batch = {
+        "batch_idx": torch.zeros(1),
+        "cls": torch.tensor([[2.0]]),
+        "bboxes": torch.tensor([[32.0, 28.0, 24.0, 24.0]]) / 64,
+    }
     loss = DetectionLoss(_model())
     _, items = loss(maps, batch)
     assert items[0] < 1e-4  # 7.5 * (1 - CIoU) with CIoU = 1 up to eps
@@ -122,8 +128,11 @@ def test_perfect_prediction_has_near_zero_box_loss():
 @pytest.mark.parametrize("kind", ["iou", "giou", "diou", "ciou", "eiou", "efficiciou"])
 def test_iou_types_run(kind):
     maps = _maps()
-    batch = {"batch_idx": torch.tensor([0.0, 1.0]), "cls": torch.tensor([[1.0], [0.0]]),
-             "bboxes": torch.tensor([[0.4, 0.4, 0.3, 0.5], [0.6, 0.5, 0.5, 0.2]])}
+    batch = {
+        "batch_idx": torch.tensor([0.0, 1.0]),
+        "cls": torch.tensor([[1.0], [0.0]]),
+        "bboxes": torch.tensor([[0.4, 0.4, 0.3, 0.5], [0.6, 0.5, 0.5, 0.2]]),
+    }
     total, items = DetectionLoss(_model(), iou_type=kind)(maps, batch)
     assert torch.isfinite(total).all() and items[0] > 0
 

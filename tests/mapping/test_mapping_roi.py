@@ -112,8 +112,9 @@ def test_roi_to_world_eqs_1_2():
     pos = np.array([10.0, 20.0, 30.0])
     np.testing.assert_allclose(roi_to_world(body, pos, 0.0), body + pos)
     # Facing east: forward -> +x, right -> south.
-    np.testing.assert_allclose(roi_to_world(body, pos, math.pi / 2), [[15.0, 20.0, 30.0], [10.0, 19.0, 30.5]],
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        roi_to_world(body, pos, math.pi / 2), [[15.0, 20.0, 30.0], [10.0, 19.0, 30.5]], atol=1e-12
+    )
     psi = 0.7
     rz_inv = np.array([[math.cos(psi), math.sin(psi), 0], [-math.sin(psi), math.cos(psi), 0], [0, 0, 1]])
     np.testing.assert_allclose(roi_to_world(body, pos, psi), body @ rz_inv.T + pos)

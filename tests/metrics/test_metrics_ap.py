@@ -92,8 +92,13 @@ def test_smooth_box_filter():
 def test_f1_optimal_confidence_and_tensor_inputs():
     # two TPs at 0.9 and 0.6, one FP at 0.8: F1 is best once both TPs are in (P 2/3, R 1) ...
     boxes = np.concatenate((GT[:1], FAR, GT[1:]))
-    r = _run(torch.from_numpy(boxes), torch.tensor([0.9, 0.8, 0.6]), torch.tensor([0, 0, 0]),
-             torch.from_numpy(GT), torch.tensor([0.0, 0.0]))
+    r = _run(
+        torch.from_numpy(boxes),
+        torch.tensor([0.9, 0.8, 0.6]),
+        torch.tensor([0, 0, 0]),
+        torch.from_numpy(GT),
+        torch.tensor([0.0, 0.0]),
+    )
     assert r["mr"] == pytest.approx(1.0) and r["mp"] == pytest.approx(2 / 3)
     assert r["conf_threshold"] <= 0.6
     assert r["f1"] == pytest.approx(0.8)

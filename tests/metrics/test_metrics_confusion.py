@@ -9,13 +9,16 @@ from uadlib.metrics import ConfusionMatrix, DetectionMetrics
 def test_hand_built_image():
     gt = np.array([[0, 0, 10, 10], [20, 0, 30, 10], [40, 0, 50, 10], [60, 0, 70, 10]], dtype=np.float32)
     gt_cls = [0, 1, 2, 2]
-    pred = np.array([
-        [0, 0, 10, 10],    # class 0 on GT 0: correct
-        [20, 0, 30, 10],   # class 2 on GT 1 (class 1): confusion
-        [1, 0, 11, 10],    # class 0 on GT 0 again, lower IoU: duplicate -> false alarm
-        [80, 0, 90, 10],   # class 1 on nothing: false alarm
-        [40, 0, 50, 10],   # class 2 on GT 2 but conf 0.2 <= 0.25: dropped, so GT 2 is missed
-    ], dtype=np.float32)
+    pred = np.array(
+        [
+            [0, 0, 10, 10],  # class 0 on GT 0: correct
+            [20, 0, 30, 10],  # class 2 on GT 1 (class 1): confusion
+            [1, 0, 11, 10],  # class 0 on GT 0 again, lower IoU: duplicate -> false alarm
+            [80, 0, 90, 10],  # class 1 on nothing: false alarm
+            [40, 0, 50, 10],  # class 2 on GT 2 but conf 0.2 <= 0.25: dropped, so GT 2 is missed
+        ],
+        dtype=np.float32,
+    )
     # GT 3 has no detection: missed
     m = DetectionMetrics(3)
     m.update(pred, [0.9, 0.8, 0.7, 0.6, 0.2], [0, 2, 0, 1, 2], gt, gt_cls)

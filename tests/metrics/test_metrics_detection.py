@@ -31,8 +31,13 @@ def test_numpy_and_torch_inputs_agree_and_reset():
         pred = gt[rng.integers(0, 6, 10)] + rng.normal(0, 3, (10, 4)).astype(np.float32)
         conf, pc, gc = rng.random(10), rng.integers(0, 3, 10), rng.integers(0, 3, 6)
         m_np.update(pred, conf, pc, gt, gc)
-        m_t.update(torch.from_numpy(pred), torch.from_numpy(conf), torch.from_numpy(pc).float(),
-                   torch.from_numpy(gt), torch.from_numpy(gc))
+        m_t.update(
+            torch.from_numpy(pred),
+            torch.from_numpy(conf),
+            torch.from_numpy(pc).float(),
+            torch.from_numpy(gt),
+            torch.from_numpy(gc),
+        )
     a, b = m_np.compute(), m_t.compute()
     assert a["map50_95"] == b["map50_95"] and np.array_equal(a["confusion_matrix"], b["confusion_matrix"])
     assert a["n_images"] == 5
@@ -110,8 +115,14 @@ def test_plots_write_png(tmp_path):
     m = DetectionMetrics(2, names=["car", "tree"])
     m.update(gt, [0.9, 0.4], [0, 1], gt, [0, 1])
     paths = m.plot(tmp_path)
-    assert {p.name for p in paths} == {"PR_curve.png", "F1_curve.png", "P_curve.png", "R_curve.png",
-                                       "confusion_matrix.png", "confusion_matrix_normalized.png"}
+    assert {p.name for p in paths} == {
+        "PR_curve.png",
+        "F1_curve.png",
+        "P_curve.png",
+        "R_curve.png",
+        "confusion_matrix.png",
+        "confusion_matrix_normalized.png",
+    }
     for p in paths:
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 

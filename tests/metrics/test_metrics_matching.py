@@ -32,8 +32,9 @@ def naive_greedy(iou, gt_cls, pred_cls, thresholds):
     n_gt, n_det = iou.shape
     out = np.full((n_det, len(thresholds)), -1)
     for j, t in enumerate(thresholds):
-        pairs = sorted((-iou[g, d], d, g) for g in range(n_gt) for d in range(n_det)
-                       if gt_cls[g] == pred_cls[d] and iou[g, d] >= t)
+        pairs = sorted(
+            (-iou[g, d], d, g) for g in range(n_gt) for d in range(n_det) if gt_cls[g] == pred_cls[d] and iou[g, d] >= t
+        )
         used_g, used_d = set(), set()
         for _, d, g in pairs:
             if g not in used_g and d not in used_d:

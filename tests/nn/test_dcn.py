@@ -43,7 +43,7 @@ def naive_deform_conv2d(x, offset, weight, bias, stride, padding, dilation, mask
                             py = i * stride[0] - padding[0] + ki * dilation[0] + offset[b, 2 * (g * taps + k), i, j]
                             px = j * stride[1] - padding[1] + kj * dilation[1] + offset[b, 2 * (g * taps + k) + 1, i, j]
                             kernel = torch.relu(1 - (qy - py).abs()) * torch.relu(1 - (qx - px).abs())
-                            value = (x[b, g * cg:(g + 1) * cg] * kernel).sum((1, 2))
+                            value = (x[b, g * cg : (g + 1) * cg] * kernel).sum((1, 2))
                             if mask is not None:
                                 value = value * mask[b, g * taps + k, i, j]
                             taps_g.append(value)
@@ -60,8 +60,9 @@ def _out_hw(h, w, k, s, p, d):
     return tuple((n + 2 * pp - dd * (kk - 1) - 1) // ss + 1 for n, kk, ss, pp, dd in zip((h, w), k, s, p, d))
 
 
-def _case(b=2, c_in=4, c_out=3, hw=(5, 6), k=(3, 3), s=(1, 1), p=(1, 1), d=(1, 1), groups=1, g_off=1,
-          spread=1.5, seed=0):
+def _case(
+    b=2, c_in=4, c_out=3, hw=(5, 6), k=(3, 3), s=(1, 1), p=(1, 1), d=(1, 1), groups=1, g_off=1, spread=1.5, seed=0
+):
     """Random float64 inputs; offsets have fractional parts in [0.1, 0.9] so no sample sits on a
     kink of the bilinear kernel (integer coordinates), where one-sided derivatives differ."""
     gen = torch.Generator().manual_seed(seed)
@@ -105,10 +106,13 @@ def _grads(fn, case):
 def test_matches_naive_values_and_gradients(name, sampling):
     case = _case(**CASES[name])
     geo = dict(stride=case["stride"], padding=case["padding"], dilation=case["dilation"])
-    ref_out, ref_grad = _grads(lambda t: naive_deform_conv2d(t["x"], t["offset"], t["weight"], t["bias"],
-                                                             mask=t["mask"], **geo), case)
-    out, grad = _grads(lambda t: deform_conv2d(t["x"], t["offset"], t["weight"], t["bias"], mask=t["mask"],
-                                               sampling=sampling, **geo), case)
+    ref_out, ref_grad = _grads(
+        lambda t: naive_deform_conv2d(t["x"], t["offset"], t["weight"], t["bias"], mask=t["mask"], **geo), case
+    )
+    out, grad = _grads(
+        lambda t: deform_conv2d(t["x"], t["offset"], t["weight"], t["bias"], mask=t["mask"], sampling=sampling, **geo),
+        case,
+    )
     torch.testing.assert_close(out, ref_out, rtol=1e-10, atol=1e-10)
     for n in ref_grad:
         torch.testing.assert_close(grad[n], ref_grad[n], rtol=1e-9, atol=1e-9, msg=lambda m, n=n: f"grad {n}: {m}")
@@ -151,12 +155,15 @@ def test_gradcheck(sampling):
 
 
 @pytest.mark.parametrize("sampling", SAMPLINGS)
-@pytest.mark.parametrize("geo", [
-    dict(stride=1, padding=1, dilation=1, groups=1),
-    dict(stride=2, padding=1, dilation=1, groups=1),
-    dict(stride=1, padding=2, dilation=2, groups=2),
-    dict(stride=(2, 1), padding=(0, 1), dilation=1, groups=4),
-])
+@pytest.mark.parametrize(
+    "geo",
+    [
+        dict(stride=1, padding=1, dilation=1, groups=1),
+        dict(stride=2, padding=1, dilation=1, groups=1),
+        dict(stride=1, padding=2, dilation=2, groups=2),
+        dict(stride=(2, 1), padding=(0, 1), dilation=1, groups=4),
+    ],
+)
 def test_zero_offsets_unit_mask_is_conv2d(sampling, geo):
     gen = torch.Generator().manual_seed(4)
     x = torch.randn(2, 8, 9, 11, generator=gen, dtype=torch.float64)
@@ -167,8 +174,9 @@ def test_zero_offsets_unit_mask_is_conv2d(sampling, geo):
     for g_off in (1, 2):
         offset = torch.zeros(2, 2 * g_off * 9, ho, wo, dtype=torch.float64)
         mask = torch.ones(2, g_off * 9, ho, wo, dtype=torch.float64)
-        out = deform_conv2d(x, offset, weight, bias, geo["stride"], geo["padding"], geo["dilation"], mask,
-                            sampling=sampling)
+        out = deform_conv2d(
+            x, offset, weight, bias, geo["stride"], geo["padding"], geo["dilation"], mask, sampling=sampling
+        )
         torch.testing.assert_close(out, ref, rtol=1e-12, atol=1e-12)
 
 
@@ -226,13 +234,16 @@ def test_module_matches_functional_and_torchvision_weight_layout():
     assert m.weight.grad is not None and m.bias.grad is not None
 
 
-@pytest.mark.parametrize("make, message", [
-    (lambda: ModulatedDeformConv2d(6, 4, 3, groups=4), "divisible"),
-    (lambda: ModulatedDeformConv2d(6, 4, 3, offset_groups=4), "offset_groups"),
-    (lambda: ModulatedDeformConv2d(6, 4, 0), "kernel_size"),
-    (lambda: ModulatedDeformConv2d(6, 4, 3, stride=0), "stride"),
-    (lambda: ModulatedDeformConv2d(6, 4, 3, sampling="loop"), "sampling"),
-])
+@pytest.mark.parametrize(
+    "make, message",
+    [
+        (lambda: ModulatedDeformConv2d(6, 4, 3, groups=4), "divisible"),
+        (lambda: ModulatedDeformConv2d(6, 4, 3, offset_groups=4), "offset_groups"),
+        (lambda: ModulatedDeformConv2d(6, 4, 0), "kernel_size"),
+        (lambda: ModulatedDeformConv2d(6, 4, 3, stride=0), "stride"),
+        (lambda: ModulatedDeformConv2d(6, 4, 3, sampling="loop"), "sampling"),
+    ],
+)
 def test_constructor_errors(make, message):
     with pytest.raises(ValueError, match=message):
         make()
@@ -264,8 +275,9 @@ def test_single_row_and_column_inputs():
     geo = dict(stride=case["stride"], padding=case["padding"], dilation=case["dilation"])
     ref = naive_deform_conv2d(case["x"], case["offset"], case["weight"], case["bias"], mask=case["mask"], **geo)
     for sampling in SAMPLINGS:
-        out = deform_conv2d(case["x"], case["offset"], case["weight"], case["bias"], mask=case["mask"],
-                            sampling=sampling, **geo)
+        out = deform_conv2d(
+            case["x"], case["offset"], case["weight"], case["bias"], mask=case["mask"], sampling=sampling, **geo
+        )
         torch.testing.assert_close(out, ref, rtol=1e-10, atol=1e-10)
     case = _case(b=1, c_in=2, c_out=2, hw=(4, 1), k=(3, 1), p=(1, 0), seed=11)
     ref = naive_deform_conv2d(case["x"], case["offset"], case["weight"], None, (1, 1), (1, 0), (1, 1), None)
@@ -315,7 +327,8 @@ def test_extra_flops_counting_convention():
     # Per sampled value: the bilinear blend, 4 multiplies + 3 adds = 7.
     assert deform_conv2d_extra_flops((2, 4, 5, 6), (5, 6), 3, offset_groups=2, modulated=True) == 1080 * 12 + 2160 * 7
     assert deform_conv2d_extra_flops((2, 4, 5, 6), (5, 6), (3, 3), offset_groups=2, modulated=False) == (
-        1080 * 10 + 2160 * 7)
+        1080 * 10 + 2160 * 7
+    )
     v2 = ModulatedDeformConv2d(4, 8, 3, padding=1, offset_groups=2)
     v1 = DeformConv2d(4, 8, 3, padding=1, offset_groups=2)
     assert v2.extra_flops((2, 4, 5, 6), (5, 6)) == 1080 * 12 + 2160 * 7
@@ -352,15 +365,18 @@ class _Wrapped(torch.nn.Module):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         p = self.pred(x)
-        return self.dcn(x, p[:, :self.split], p[:, self.split:].sigmoid())
+        return self.dcn(x, p[:, : self.split], p[:, self.split :].sigmoid())
 
 
 @pytest.mark.filterwarnings("ignore::torch.jit.TracerWarning")
-@pytest.mark.parametrize("sampling, offset_groups, expected_op, atol", [
-    ("auto", 1, "GridSample", 1e-4),  # the default export path
-    ("auto", 2, "GridSample", 1e-4),
-    ("gather", 1, "Gather", 1e-5),  # exact index arithmetic: only float32 summation-order differences
-])
+@pytest.mark.parametrize(
+    "sampling, offset_groups, expected_op, atol",
+    [
+        ("auto", 1, "GridSample", 1e-4),  # the default export path
+        ("auto", 2, "GridSample", 1e-4),
+        ("gather", 1, "Gather", 1e-5),  # exact index arithmetic: only float32 summation-order differences
+    ],
+)
 def test_onnx_export_standard_ops_and_onnxruntime_parity(tmp_path, sampling, offset_groups, expected_op, atol):
     onnx = pytest.importorskip("onnx")
     ort = pytest.importorskip("onnxruntime")
@@ -400,8 +416,9 @@ class _Functional(torch.nn.Module):
     def forward(self, x):
         c = self.case
         mask = c["mask"] if self.modulated else None
-        return dcn.onnx_deform_conv2d(x, c["offset"], c["weight"], c["bias"], c["stride"], c["padding"],
-                                      c["dilation"], mask)
+        return dcn.onnx_deform_conv2d(
+            x, c["offset"], c["weight"], c["bias"], c["stride"], c["padding"], c["dilation"], mask
+        )
 
 
 def _ort_run(path, inputs):
@@ -412,8 +429,19 @@ def _ort_run(path, inputs):
 
 @pytest.mark.filterwarnings("ignore::torch.jit.TracerWarning")
 @pytest.mark.parametrize("modulated", [True, False])
-@pytest.mark.parametrize("name", ["fractional", "outside", "stride2", "dilation2", "groups2", "offset_groups2",
-                                  "groups2_offset_groups2_stride2", "kernel2x3"])
+@pytest.mark.parametrize(
+    "name",
+    [
+        "fractional",
+        "outside",
+        "stride2",
+        "dilation2",
+        "groups2",
+        "offset_groups2",
+        "groups2_offset_groups2_stride2",
+        "kernel2x3",
+    ],
+)
 def test_deformconv_export_matches_the_formula_in_onnxruntime(tmp_path, name, modulated):
     onnx = pytest.importorskip("onnx")
     case = _case(**CASES[name])
@@ -428,8 +456,9 @@ def test_deformconv_export_matches_the_formula_in_onnxruntime(tmp_path, name, mo
     assert all(n.domain in ("", "ai.onnx") for n in proto.graph.node)
     got = _ort_run(path, [x.numpy()])
     mask = case["mask"] if modulated else None
-    want = naive_deform_conv2d(case["x"], case["offset"], case["weight"], case["bias"], case["stride"],
-                               case["padding"], case["dilation"], mask)
+    want = naive_deform_conv2d(
+        case["x"], case["offset"], case["weight"], case["bias"], case["stride"], case["padding"], case["dilation"], mask
+    )
     np.testing.assert_allclose(got, want.numpy(), atol=1e-4 * max(1.0, float(want.abs().max())), rtol=0)
 
 

@@ -8,8 +8,17 @@ from uadlib.nn.activation import activation_factory, make_activation
 
 @pytest.mark.parametrize(
     ("spec", "cls"),
-    [(True, nn.SiLU), ("SiLU", nn.SiLU), ("gelu", nn.GELU), ("nn.ReLU()", nn.ReLU), ("LeakyReLU", nn.LeakyReLU),
-     ("nn.LeakyReLU(0.2)", nn.LeakyReLU), (False, nn.Identity), ("Identity", nn.Identity), (nn.GELU, nn.GELU)],
+    [
+        (True, nn.SiLU),
+        ("SiLU", nn.SiLU),
+        ("gelu", nn.GELU),
+        ("nn.ReLU()", nn.ReLU),
+        ("LeakyReLU", nn.LeakyReLU),
+        ("nn.LeakyReLU(0.2)", nn.LeakyReLU),
+        (False, nn.Identity),
+        ("Identity", nn.Identity),
+        (nn.GELU, nn.GELU),
+    ],
 )
 def test_activation_specs(spec, cls):
     assert isinstance(make_activation(spec), cls)

@@ -51,7 +51,7 @@ def reference(x, offset, weight, bias, stride, padding, dilation, mask):
                         y = i * stride[0] - padding[0] + a * dilation[0] + dy
                         xx = j * stride[1] - padding[1] + c * dilation[1] + dx
                         m = 1.0 if mask is None else mask[b, g * taps + k, i, j]
-                        col[b, g * cg:(g + 1) * cg, k, i, j] = _sample(x[b, g * cg:(g + 1) * cg], y, xx) * m
+                        col[b, g * cg : (g + 1) * cg, k, i, j] = _sample(x[b, g * cg : (g + 1) * cg], y, xx) * m
     col = col.view(b_sz, groups, cpg, taps, ho, wo)
     out = torch.einsum("bgckij,gock->bgoij", col, weight.view(groups, c_out // groups, cpg, taps))
     out = out.reshape(b_sz, c_out, ho, wo)
@@ -62,8 +62,22 @@ def _out(n, k, s, p, d):
     return (n + 2 * p - d * (k - 1) - 1) // s + 1
 
 
-def _inputs(b=2, c_in=4, c_out=3, hw=(6, 5), k=(3, 3), s=(1, 1), p=(1, 1), d=(1, 1), groups=1, g_off=1,
-            spread=1.5, modulated=True, dtype=torch.float64, seed=0):
+def _inputs(
+    b=2,
+    c_in=4,
+    c_out=3,
+    hw=(6, 5),
+    k=(3, 3),
+    s=(1, 1),
+    p=(1, 1),
+    d=(1, 1),
+    groups=1,
+    g_off=1,
+    spread=1.5,
+    modulated=True,
+    dtype=torch.float64,
+    seed=0,
+):
     gen = torch.Generator().manual_seed(seed)
     ho, wo = _out(hw[0], k[0], s[0], p[0], d[0]), _out(hw[1], k[1], s[1], p[1], d[1])
     taps = k[0] * k[1]
@@ -98,8 +112,19 @@ def _fast(case):
     groups, g_off = x.shape[1] // w.shape[1], case["offset"].shape[1] // (2 * w.shape[2] * w.shape[3])
     ho, wo = case["offset"].shape[2:]
     with torch.no_grad():
-        return dcn._conv_gather_inference(x, case["offset"], w, case["bias"], case["mask"], case["stride"],
-                                          case["padding"], case["dilation"], groups, g_off, (ho, wo))
+        return dcn._conv_gather_inference(
+            x,
+            case["offset"],
+            w,
+            case["bias"],
+            case["mask"],
+            case["stride"],
+            case["padding"],
+            case["dilation"],
+            groups,
+            g_off,
+            (ho, wo),
+        )
 
 
 def _geo(case):
@@ -118,14 +143,24 @@ def test_inference_path_float32_matches_autograd_paths(name):
     """Float32: the fast path agrees with both differentiable strategies (<= 1e-5 of the output scale)."""
     case = _inputs(**CASES[name], dtype=torch.float32)
     fast = _fast(case)
-    ref64 = reference(*(case[k].double() for k in ("x", "offset", "weight", "bias")),
-                      mask=None if case["mask"] is None else case["mask"].double(), **_geo(case))
+    ref64 = reference(
+        *(case[k].double() for k in ("x", "offset", "weight", "bias")),
+        mask=None if case["mask"] is None else case["mask"].double(),
+        **_geo(case),
+    )
     scale = ref64.abs().max()
     assert (fast.double() - ref64).abs().max() <= 1e-5 * scale
     for sampling in ("gather", "grid_sample"):
         leaves = {k: case[k].clone().requires_grad_() for k in ("x", "offset", "weight")}
-        slow = deform_conv2d(leaves["x"], leaves["offset"], leaves["weight"], case["bias"], mask=case["mask"],
-                             sampling=sampling, **_geo(case))
+        slow = deform_conv2d(
+            leaves["x"],
+            leaves["offset"],
+            leaves["weight"],
+            case["bias"],
+            mask=case["mask"],
+            sampling=sampling,
+            **_geo(case),
+        )
         assert (fast - slow.detach()).abs().max() <= 1e-5 * scale, sampling
 
 
@@ -247,6 +282,14 @@ def test_plain_conv_identity_on_the_inference_path():
         ref = F.conv2d(x, weight, None, stride, padding, dilation, groups)
         ho, wo = ref.shape[2:]
         with torch.no_grad():
-            out = deform_conv2d(x, torch.zeros(2, 18, ho, wo, dtype=torch.float64), weight, None, stride, padding,
-                                dilation, torch.ones(2, 9, ho, wo, dtype=torch.float64))
+            out = deform_conv2d(
+                x,
+                torch.zeros(2, 18, ho, wo, dtype=torch.float64),
+                weight,
+                None,
+                stride,
+                padding,
+                dilation,
+                torch.ones(2, 9, ho, wo, dtype=torch.float64),
+            )
         torch.testing.assert_close(out, ref, rtol=1e-12, atol=1e-12)

@@ -141,8 +141,14 @@ def test_non_max_suppression_single_and_multi_label():
 
 def test_non_max_suppression_matches_naive_on_random_heads():
     g = torch.Generator().manual_seed(0)
-    pred = torch.cat((torch.rand(2, 2, 500, generator=g) * 300, torch.rand(2, 2, 500, generator=g) * 60 + 5,
-                      torch.rand(2, 3, 500, generator=g)), 1)
+    pred = torch.cat(
+        (
+            torch.rand(2, 2, 500, generator=g) * 300,
+            torch.rand(2, 2, 500, generator=g) * 60 + 5,
+            torch.rand(2, 3, 500, generator=g),
+        ),
+        1,
+    )
     outs = non_max_suppression(pred, conf_thres=0.3, iou_thres=0.6, max_det=40)
     for b, out in enumerate(outs):
         x = pred[b].T
@@ -192,5 +198,6 @@ def test_cuda_matches_cpu():
     for kind in ("probiou", "polygon"):
         got = rotated_nms(rboxes.to(dev), rscores.to(dev), 0.4, iou=kind).cpu()
         assert torch.equal(got, rotated_nms(rboxes, rscores, 0.4, iou=kind))
-    assert torch.allclose(pairwise_polygon_iou(rboxes.to(dev), rboxes.to(dev)).cpu(),
-                          pairwise_polygon_iou(rboxes, rboxes), atol=1e-5)
+    assert torch.allclose(
+        pairwise_polygon_iou(rboxes.to(dev), rboxes.to(dev)).cpu(), pairwise_polygon_iou(rboxes, rboxes), atol=1e-5
+    )

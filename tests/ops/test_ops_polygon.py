@@ -40,8 +40,15 @@ def _naive_area(b1, b2):
         poly = out
         if not poly:
             return 0.0
-    return abs(sum(poly[i][0] * poly[(i + 1) % len(poly)][1] - poly[(i + 1) % len(poly)][0] * poly[i][1]
-                   for i in range(len(poly)))) / 2
+    return (
+        abs(
+            sum(
+                poly[i][0] * poly[(i + 1) % len(poly)][1] - poly[(i + 1) % len(poly)][0] * poly[i][1]
+                for i in range(len(poly))
+            )
+        )
+        / 2
+    )
 
 
 def _random_boxes(n, seed, dtype=torch.float64):
@@ -98,8 +105,9 @@ def test_disjoint_and_touching_give_zero():
 
 
 def test_degenerate_boxes_no_nan():
-    boxes = torch.tensor([[0.0, 0.0, 0.0, 5.0, 0.2], [0.0, 0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 3.0, 4.0, 0.1],
-                          [0.0, 0.0, 3.0, 4.0, 0.1]])
+    boxes = torch.tensor(
+        [[0.0, 0.0, 0.0, 5.0, 0.2], [0.0, 0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 3.0, 4.0, 0.1], [0.0, 0.0, 3.0, 4.0, 0.1]]
+    )
     iou = pairwise_polygon_iou(boxes, boxes)
     assert torch.isfinite(iou).all()
     assert torch.equal(iou[:2], torch.zeros(2, 4)) and torch.equal(iou[:, :2], torch.zeros(4, 2))
@@ -154,8 +162,9 @@ def test_near_coincident_edges_float32_stay_accurate():
     b[:, 0] += du * torch.cos(a[:, 4])
     b[:, 1] += du * torch.sin(a[:, 4])
     a32, b32 = a.float(), b.float()
-    ref = torch.tensor([_naive_area(x.tolist(), y.tolist()) for x, y in zip(a32.double(), b32.double())],
-                       dtype=torch.float64)
+    ref = torch.tensor(
+        [_naive_area(x.tolist(), y.tolist()) for x, y in zip(a32.double(), b32.double())], dtype=torch.float64
+    )
     got = obb_intersection_area(a32, b32).double()
     union = a[:, 2] * a[:, 3] + b[:, 2] * b[:, 3] - ref
     assert ((got - ref).abs() / union).max() < 1e-4

@@ -22,8 +22,11 @@ import pytest
 pytestmark = pytest.mark.slow
 
 REPO = Path(__file__).resolve().parents[2]
-SHIPPED = {"uadlib/configs/models": REPO / "configs" / "models", "uadlib/configs/data": REPO / "configs" / "data",
-           "uadlib/recipes": REPO / "recipes"}
+SHIPPED = {
+    "uadlib/configs/models": REPO / "configs" / "models",
+    "uadlib/configs/data": REPO / "configs" / "data",
+    "uadlib/recipes": REPO / "recipes",
+}
 
 
 def _run(cmd: list[str], cwd: Path, env: dict | None = None, timeout: float = 600) -> str:
@@ -34,8 +37,13 @@ def _run(cmd: list[str], cwd: Path, env: dict | None = None, timeout: float = 60
 
 def _source_copy(dst: Path) -> Path:
     """The files git would check out (tracked, plus new files it does not ignore): a clean clone's tree."""
-    listed = subprocess.run(["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"], cwd=REPO,
-                            capture_output=True, text=True, check=True).stdout.split("\0")
+    listed = subprocess.run(
+        ["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout.split("\0")
     for rel in filter(None, listed):
         src = REPO / rel
         if src.is_file():
@@ -52,8 +60,15 @@ def built(tmp_path_factory) -> dict[str, Path]:
     dist = tmp / "dist"
     dist.mkdir()
     for hook in ("build_sdist", "build_wheel"):  # one process each, as a build frontend runs them
-        _run([sys.executable, "-c", f"import sys; from setuptools import build_meta; build_meta.{hook}(sys.argv[1])",
-              str(dist)], cwd=src)
+        _run(
+            [
+                sys.executable,
+                "-c",
+                f"import sys; from setuptools import build_meta; build_meta.{hook}(sys.argv[1])",
+                str(dist),
+            ],
+            cwd=src,
+        )
     return {"wheel": next(dist.glob("*.whl")), "sdist": next(dist.glob("*.tar.gz")), "tmp": tmp}
 
 
@@ -79,8 +94,11 @@ def wheel_env(built) -> dict:
     py = root / "bin" / "python"
     _run([str(py), "-m", "pip", "install", "--quiet", "--no-deps", "--no-index", str(built["wheel"])], cwd=built["tmp"])
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
-    env.update(PATH=f"{root / 'bin'}{os.pathsep}{env.get('PATH', '')}", UADLIB_DATA=str(built["tmp"] / "data"),
-               OMP_NUM_THREADS="1")
+    env.update(
+        PATH=f"{root / 'bin'}{os.pathsep}{env.get('PATH', '')}",
+        UADLIB_DATA=str(built["tmp"] / "data"),
+        OMP_NUM_THREADS="1",
+    )
     work = built["tmp"] / "work"
     work.mkdir()
     return {"python": py, "bin": root / "bin", "env": env, "work": work}
@@ -91,7 +109,7 @@ def test_installed_wheel_builds_every_zoo_model(wheel_env):
         import sys
         import uadlib
         from uadlib.models.zoo import zoo_names
-        assert uadlib.__file__.startswith({str(wheel_env['python'].parents[1])!r}), uadlib.__file__
+        assert uadlib.__file__.startswith({str(wheel_env["python"].parents[1])!r}), uadlib.__file__
         assert not any(p.startswith({str(REPO)!r}) for p in sys.path if p), sys.path
         names = zoo_names()
         for name in names:
@@ -112,18 +130,38 @@ def test_installed_wheel_runs_uad_info_and_a_one_epoch_training(wheel_env):
     bin_, env, work = wheel_env["bin"], wheel_env["env"], wheel_env["work"]
     out = _run([str(bin_ / "uad-info"), "uad-yolov8-v4.yaml", "--nc", "1"], cwd=work, env=env)
     assert "681,185" in out  # the V4 count at nc=1, as the zoo's golden table pins it
-    _run([str(bin_ / "uad-synth"), "uad", str(work / "tiny"), "--n-train", "4", "--n-val", "2", "--imgsz", "64"],
-         cwd=work, env=env)
+    _run(
+        [str(bin_ / "uad-synth"), "uad", str(work / "tiny"), "--n-train", "4", "--n-val", "2", "--imgsz", "64"],
+        cwd=work,
+        env=env,
+    )
     # the shipped recipe resolves by name (no recipes/ folder here); the overrides keep the run tiny
-    _run([str(bin_ / "uad-train"), "quickstart.yaml", "model=yolov8n.yaml", f"data={work / 'tiny' / 'data.yaml'}",
-          "epochs=1", "imgsz=64", "batch=2", "nbs=2", "workers=0", "name=wheel", "plots=false"], cwd=work, env=env)
+    _run(
+        [
+            str(bin_ / "uad-train"),
+            "quickstart.yaml",
+            "model=yolov8n.yaml",
+            f"data={work / 'tiny' / 'data.yaml'}",
+            "epochs=1",
+            "imgsz=64",
+            "batch=2",
+            "nbs=2",
+            "workers=0",
+            "name=wheel",
+            "plots=false",
+        ],
+        cwd=work,
+        env=env,
+    )
     args = (work / "runs" / "train" / "wheel" / "args.yaml").read_text()
     assert "single_cls: true" in args  # taken from the shipped quickstart recipe
     assert (work / "runs" / "train" / "wheel" / "weights" / "last.pt").is_file()
 
 
 def test_installed_wheel_resolves_shipped_dataset_configs(wheel_env):
-    script = ("from uadlib.engine.data_setup import locate_data\n"
-              "print(locate_data('synth-uad.yaml').read_text().count('names'))")
+    script = (
+        "from uadlib.engine.data_setup import locate_data\n"
+        "print(locate_data('synth-uad.yaml').read_text().count('names'))"
+    )
     out = _run([str(wheel_env["python"]), "-c", script], cwd=wheel_env["work"], env=wheel_env["env"])
     assert out.strip() == "1"

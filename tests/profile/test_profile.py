@@ -8,8 +8,9 @@ from uadlib.profile import count_flops_all, count_flops_conv_modules, measure_la
 
 
 def test_conv_flops_by_hand():
-    model = nn.Sequential(nn.Conv2d(3, 8, 3, padding=1), nn.Conv2d(8, 8, 3, padding=1, groups=4), nn.Flatten(),
-                          nn.Linear(8 * 16 * 16, 10))
+    model = nn.Sequential(
+        nn.Conv2d(3, 8, 3, padding=1), nn.Conv2d(8, 8, 3, padding=1, groups=4), nn.Flatten(), nn.Linear(8 * 16 * 16, 10)
+    )
     expected = 2 * (16 * 16 * 8 * 3 * 9 + 16 * 16 * 8 * 2 * 9 + 10 * 8 * 16 * 16)
     assert count_flops_conv_modules(model, imgsz=16) * 1e9 == pytest.approx(expected)
 

@@ -43,9 +43,21 @@ def tiny_v5_yaml(tmp_path_factory) -> Path:
 
 
 def args(tmp_path, model, data, *extra: str) -> list[str]:
-    return [f"model={model}", f"data={data}", "imgsz=64", "epochs=1", "batch=2", "nbs=2", "workers=0",
-            f"project={tmp_path / 'runs'}", "progress=false", "plots=false", "warmup_epochs=0.05",
-            "close_mosaic=0", *extra]
+    return [
+        f"model={model}",
+        f"data={data}",
+        "imgsz=64",
+        "epochs=1",
+        "batch=2",
+        "nbs=2",
+        "workers=0",
+        f"project={tmp_path / 'runs'}",
+        "progress=false",
+        "plots=false",
+        "warmup_epochs=0.05",
+        "close_mosaic=0",
+        *extra,
+    ]
 
 
 def rows(path: Path) -> list[dict]:
@@ -85,8 +97,9 @@ def test_the_lock_is_released_after_a_run_and_after_an_exception(tmp_path, tiny_
     RunLock(tmp_path / "runs" / "r").release()
 
 
-def test_a_rerun_into_the_same_folder_starts_a_fresh_log_with_its_own_columns(tmp_path, tiny_yaml, tiny_v5_yaml,
-                                                                                 uad_1cls):
+def test_a_rerun_into_the_same_folder_starts_a_fresh_log_with_its_own_columns(
+    tmp_path, tiny_yaml, tiny_v5_yaml, uad_1cls
+):
     assert main(args(tmp_path, tiny_yaml, uad_1cls, "name=same", "exist_ok=true")) == 0
     run = tmp_path / "runs" / "same"
     first = rows(run / "results.csv")
@@ -101,8 +114,11 @@ def test_a_rerun_into_the_same_folder_starts_a_fresh_log_with_its_own_columns(tm
 def test_orphaned_temporary_files_are_removed_when_a_run_starts(tmp_path, tiny_yaml, uad_1cls):
     run = tmp_path / "runs" / "orphans"
     (run / "weights").mkdir(parents=True)
-    orphans = [run / "weights" / ".last.pt.k2j3h4.tmp", run / "weights" / ".best.pt.abcdef.tmp",
-               run / ".args.yaml.zz9911.tmp"]
+    orphans = [
+        run / "weights" / ".last.pt.k2j3h4.tmp",
+        run / "weights" / ".best.pt.abcdef.tmp",
+        run / ".args.yaml.zz9911.tmp",
+    ]
     for p in orphans:
         p.write_bytes(b"half a checkpoint")
     keep = run / "weights" / "notes.tmp"  # not an atomic_write name: left alone
@@ -113,12 +129,12 @@ def test_orphaned_temporary_files_are_removed_when_a_run_starts(tmp_path, tiny_y
 
 # ---------------------------------------------------------------- imgsz and the stride
 @pytest.mark.parametrize(("imgsz", "rounded"), [(100, 128), (70, 96)])
-def test_imgsz_not_a_multiple_of_the_stride_is_rounded_up_with_a_warning(tmp_path, tiny_yaml, uad_1cls, imgsz,
-                                                                         rounded):
+def test_imgsz_not_a_multiple_of_the_stride_is_rounded_up_with_a_warning(tmp_path, tiny_yaml, uad_1cls, imgsz, rounded):
     a = args(tmp_path, tiny_yaml, uad_1cls, f"name=s{imgsz}", "val=false")
     a[a.index("imgsz=64")] = f"imgsz={imgsz}"
-    with pytest.warns(UserWarning, match=f"imgsz {imgsz} is not a multiple of the model's largest stride 32; "
-                                         f"using {rounded}"):
+    with pytest.warns(
+        UserWarning, match=f"imgsz {imgsz} is not a multiple of the model's largest stride 32; using {rounded}"
+    ):
         assert main(a) == 0
     run = tmp_path / "runs" / f"s{imgsz}"
     assert yaml.safe_load((run / "args.yaml").read_text())["imgsz"] == rounded
@@ -150,8 +166,7 @@ def test_the_step_snapshot_restores_weights_buffers_and_optimizer_state(optimize
     torch.manual_seed(0)
     model = torch.nn.Sequential(torch.nn.Linear(3, 4), torch.nn.BatchNorm1d(4))
     params = list(model.parameters())
-    opt = (torch.optim.SGD(params, lr=0.1, momentum=0.9) if optimizer == "SGD"
-           else torch.optim.AdamW(params, lr=0.1))
+    opt = torch.optim.SGD(params, lr=0.1, momentum=0.9) if optimizer == "SGD" else torch.optim.AdamW(params, lr=0.1)
     for _ in range(2):  # some optimizer state
         model(torch.randn(5, 3)).sum().backward()
         opt.step()
@@ -244,8 +259,9 @@ USER_ERRORS = [
 
 
 @pytest.mark.parametrize(("case", "extra", "named"), USER_ERRORS, ids=[c[0] for c in USER_ERRORS])
-def test_a_user_error_is_one_line_exit_2_and_leaves_no_run_folder(tmp_path, tiny_yaml, uad_1cls, unusable_data,
-                                                                  capsys, case, extra, named):
+def test_a_user_error_is_one_line_exit_2_and_leaves_no_run_folder(
+    tmp_path, tiny_yaml, uad_1cls, unusable_data, capsys, case, extra, named
+):
     rc = main(args(tmp_path, tiny_yaml, uad_1cls, "name=failed", *extra(tmp_path, {"unusable": unusable_data})))
     err = capsys.readouterr().err
     assert rc == 2 and named in err, err
@@ -300,8 +316,9 @@ _TRAIN = "import sys; from uadlib.cli.train import main; sys.exit(main(sys.argv[
 @pytest.mark.slow
 def test_two_concurrent_runs_of_one_name_never_share_the_folder(tmp_path, tiny_yaml, uad_1cls):
     a = args(tmp_path, tiny_yaml, uad_1cls, "name=both", "exist_ok=true", "epochs=3", "threads=1")
-    first = subprocess.Popen([sys.executable, "-c", _TRAIN, *a], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                             text=True)
+    first = subprocess.Popen(
+        [sys.executable, "-c", _TRAIN, *a], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
     lock = tmp_path / "runs" / "both" / ".lock"
     deadline = time.time() + 120
     while not (lock.is_file() and lock.read_text().strip() == str(first.pid)) and time.time() < deadline:
@@ -352,6 +369,7 @@ print("ok")
 
 def test_single_threaded_workers_do_not_deadlock_after_a_multithreaded_parent(uad_1cls):
     images = uad_1cls.parent / "images" / "train"
-    proc = subprocess.run([sys.executable, "-c", _FORKED_WORKERS, str(images)], capture_output=True, text=True,
-                          timeout=120)
+    proc = subprocess.run(
+        [sys.executable, "-c", _FORKED_WORKERS, str(images)], capture_output=True, text=True, timeout=120
+    )
     assert proc.returncode == 0 and proc.stdout.strip() == "ok", proc.stderr[-2000:]

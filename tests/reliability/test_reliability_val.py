@@ -17,9 +17,23 @@ from .conftest import tiny_model_config, truncate
 @pytest.fixture(scope="module")
 def checkpoint(tmp_path_factory, uad_1cls) -> Path:
     root = tmp_path_factory.mktemp("valrun")
-    run = train({"model": tiny_model_config(), "data": str(uad_1cls), "imgsz": 64, "epochs": 1, "batch": 2,
-                 "nbs": 2, "workers": 0, "project": str(root / "runs"), "progress": False, "verbose": False,
-                 "plots": False, "val": False, "close_mosaic": 0})
+    run = train(
+        {
+            "model": tiny_model_config(),
+            "data": str(uad_1cls),
+            "imgsz": 64,
+            "epochs": 1,
+            "batch": 2,
+            "nbs": 2,
+            "workers": 0,
+            "project": str(root / "runs"),
+            "progress": False,
+            "verbose": False,
+            "plots": False,
+            "val": False,
+            "close_mosaic": 0,
+        }
+    )
     return run / "weights" / "last.pt"
 
 
@@ -58,8 +72,9 @@ BAD_INPUTS = [
 
 
 @pytest.mark.parametrize(("case", "model", "extra", "named"), BAD_INPUTS, ids=[c[0] for c in BAD_INPUTS])
-def test_a_bad_input_is_one_line_exit_2_and_leaves_no_run_folder(tmp_path, checkpoint, unusable_data, capsys,
-                                                                 case, model, extra, named):
+def test_a_bad_input_is_one_line_exit_2_and_leaves_no_run_folder(
+    tmp_path, checkpoint, unusable_data, capsys, case, model, extra, named
+):
     extra = [str(unusable_data) if e == "UNUSABLE" else e for e in extra]
     rc = main(val_args(tmp_path, model(tmp_path, checkpoint), *extra))
     err = capsys.readouterr().err
@@ -75,5 +90,6 @@ def test_imgsz_off_the_stride_is_rounded_up_with_a_warning(tmp_path, checkpoint,
     out, err = capsys.readouterr()
     assert f"imgsz {rounded}" in out and "Traceback" not in err
     assert (f"--imgsz {imgsz} is not a multiple of the model's largest stride 32; using {rounded}" in err) == (
-        imgsz != rounded)
+        imgsz != rounded
+    )
     assert (tmp_path / "val" / "exp").is_dir()

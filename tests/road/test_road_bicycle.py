@@ -59,10 +59,12 @@ def test_jacobians_match_finite_differences():
         u = rng.normal(size=2) * [1, 0.2]
         A, B = jacobians(z, u, L)
         eps = 1e-6
-        A_fd = np.column_stack([(derivative(z + eps * e, u, L) - derivative(z - eps * e, u, L)) / (2 * eps)
-                                for e in np.eye(4)])
-        B_fd = np.column_stack([(derivative(z, u + eps * e, L) - derivative(z, u - eps * e, L)) / (2 * eps)
-                                for e in np.eye(2)])
+        A_fd = np.column_stack(
+            [(derivative(z + eps * e, u, L) - derivative(z - eps * e, u, L)) / (2 * eps) for e in np.eye(4)]
+        )
+        B_fd = np.column_stack(
+            [(derivative(z, u + eps * e, L) - derivative(z, u - eps * e, L)) / (2 * eps) for e in np.eye(2)]
+        )
         assert np.allclose(A, A_fd, atol=1e-6) and np.allclose(B, B_fd, atol=1e-6)
 
 

@@ -32,8 +32,9 @@ def test_converges_to_circle():
     """On a circle the steady state has no offset: the pursued arc is the path itself."""
     radius = 30.0
     path = ReferencePath.circle((0.0, 0.0), radius, n=720)
-    states = run(path, [radius + 1.5, 0.0, np.pi / 2, 8.0], 2000,
-                 config=PurePursuitConfig(base=3.0, gain=0.3, min_lookahead=2.0))
+    states = run(
+        path, [radius + 1.5, 0.0, np.pi / 2, 8.0], 2000, config=PurePursuitConfig(base=3.0, gain=0.3, min_lookahead=2.0)
+    )
     r = np.linalg.norm(states[-200:, :2], axis=1)
     assert np.abs(r - radius).max() < 0.05
 

@@ -20,7 +20,6 @@ IMGSZ = 160  # the test models' input size (conftest)
 NAMES = ["pole", "tree", "car"]  # their classes
 
 
-
 def torch_reference(model, img, size=IMGSZ, conf=0.25, iou=0.7, rect=None, forward=None, **kw) -> np.ndarray:
     """The training side's pipeline, step by step: dataset letterbox, model, ops NMS, validator inverse, clip.
 
@@ -108,8 +107,8 @@ def test_onnx_output_is_the_torch_models(request, images, which):
         got = _onnx_forward(det)(x)
         np.testing.assert_allclose(got[:, :4], want[:, :4], rtol=2e-4, atol=0.05)  # input pixels
         nc = len(NAMES)
-        np.testing.assert_allclose(got[:, 4:4 + nc], want[:, 4:4 + nc], rtol=0, atol=1e-4)  # scores
-        np.testing.assert_allclose(got[:, 4 + nc:], want[:, 4 + nc:], rtol=0, atol=1e-3)  # the OBB angle
+        np.testing.assert_allclose(got[:, 4 : 4 + nc], want[:, 4 : 4 + nc], rtol=0, atol=1e-4)  # scores
+        np.testing.assert_allclose(got[:, 4 + nc :], want[:, 4 + nc :], rtol=0, atol=1e-3)  # the OBB angle
 
 
 def test_detector_matches_torch_with_options(det_model, det_onnx, images):
@@ -228,19 +227,22 @@ def test_foreign_python_literal_metadata(det_onnx, tmp_path, images):
     assert det.names == ["x", "y", "z"] and det.task == "detect"
 
 
-@pytest.mark.parametrize("kwargs,match", [
-    (dict(imgsz=320), "exported for 160x160 input, imgsz=320x320 given"),
-    (dict(task="obb"), "is a 'detect' model; task='obb' given"),
-    (dict(conf=1.5), "conf must be a number in"),
-    (dict(iou="high"), "iou must be a number in"),
-    (dict(max_det=0), "max_det must be a positive integer"),
-    (dict(threads=0), "threads must be a positive integer"),
-    (dict(classes=[5]), r"classes \[5\] out of range"),
-    (dict(rotated_iou="gauss"), "rotated_iou must be one of"),
-    (dict(providers=["NoSuchExecutionProvider"]), "not available"),
-    (dict(names=[]), "names must be a non-empty list"),
-    (dict(names={1: "a", 2: "b"}), "class ids of names must be 0"),
-])
+@pytest.mark.parametrize(
+    "kwargs,match",
+    [
+        (dict(imgsz=320), "exported for 160x160 input, imgsz=320x320 given"),
+        (dict(task="obb"), "is a 'detect' model; task='obb' given"),
+        (dict(conf=1.5), "conf must be a number in"),
+        (dict(iou="high"), "iou must be a number in"),
+        (dict(max_det=0), "max_det must be a positive integer"),
+        (dict(threads=0), "threads must be a positive integer"),
+        (dict(classes=[5]), r"classes \[5\] out of range"),
+        (dict(rotated_iou="gauss"), "rotated_iou must be one of"),
+        (dict(providers=["NoSuchExecutionProvider"]), "not available"),
+        (dict(names=[]), "names must be a non-empty list"),
+        (dict(names={1: "a", 2: "b"}), "class ids of names must be 0"),
+    ],
+)
 def test_bad_settings_raise_one_clear_line(det_onnx, kwargs, match):
     with pytest.raises(RuntimeInputError, match=match) as info:
         Detector(det_onnx, **kwargs)
@@ -249,8 +251,11 @@ def test_bad_settings_raise_one_clear_line(det_onnx, kwargs, match):
 
 def test_bad_files_raise_one_clear_line(tmp_path):
     (tmp_path / "notes.onnx").write_text("this is not a model")
-    for path, match in ((tmp_path / "missing.onnx", "no such model file"), (tmp_path, "not a file"),
-                        (tmp_path / "notes.onnx", "not an ONNX model onnxruntime can load")):
+    for path, match in (
+        (tmp_path / "missing.onnx", "no such model file"),
+        (tmp_path, "not a file"),
+        (tmp_path / "notes.onnx", "not an ONNX model onnxruntime can load"),
+    ):
         with pytest.raises(RuntimeInputError, match=match) as info:
             Detector(path)
         assert "\n" not in str(info.value) and str(path) in str(info.value)
@@ -258,8 +263,12 @@ def test_bad_files_raise_one_clear_line(tmp_path):
 
 def test_bad_calls_raise_one_clear_line(det_onnx):
     det = Detector(det_onnx)
-    for bad, match in ((None, "got NoneType"), ("img.jpg", "got str"), (np.zeros((0, 5, 3), np.uint8), "empty"),
-                       (np.zeros((5, 5, 3), np.float32), "float images"), ([np.zeros((4, 4, 3), np.uint8), 3],
-                                                                              "image 1: expected")):
+    for bad, match in (
+        (None, "got NoneType"),
+        ("img.jpg", "got str"),
+        (np.zeros((0, 5, 3), np.uint8), "empty"),
+        (np.zeros((5, 5, 3), np.float32), "float images"),
+        ([np.zeros((4, 4, 3), np.uint8), 3], "image 1: expected"),
+    ):
         with pytest.raises(RuntimeInputError, match=match):
             det(bad)

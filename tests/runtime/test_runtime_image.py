@@ -46,16 +46,19 @@ def test_small_integer_types_in_range_are_accepted():
     assert as_bgr8(img).dtype == np.uint8
 
 
-@pytest.mark.parametrize("img,match", [
-    (np.zeros((4, 4, 3), np.float32), "float images are not accepted"),
-    (np.zeros((4, 4, 3), bool), "bool images are not accepted"),
-    (np.full((4, 4, 3), 300, np.int32), "outside 0..255"),
-    (np.zeros((0, 4, 3), np.uint8), "empty array"),
-    (np.zeros((4, 4, 2), np.uint8), "got shape"),
-    (np.zeros((2, 4, 4, 3), np.uint8), "got shape"),
-    ([[1, 2], [3, 4]], "got list"),
-    ("image.jpg", "got str"),
-])
+@pytest.mark.parametrize(
+    "img,match",
+    [
+        (np.zeros((4, 4, 3), np.float32), "float images are not accepted"),
+        (np.zeros((4, 4, 3), bool), "bool images are not accepted"),
+        (np.full((4, 4, 3), 300, np.int32), "outside 0..255"),
+        (np.zeros((0, 4, 3), np.uint8), "empty array"),
+        (np.zeros((4, 4, 2), np.uint8), "got shape"),
+        (np.zeros((2, 4, 4, 3), np.uint8), "got shape"),
+        ([[1, 2], [3, 4]], "got list"),
+        ("image.jpg", "got str"),
+    ],
+)
 def test_bad_images_raise_one_clear_line(img, match):
     with pytest.raises(RuntimeInputError, match=match) as info:
         as_bgr8(img)

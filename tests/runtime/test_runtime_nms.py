@@ -26,7 +26,7 @@ def _prediction(rng, b=2, nc=4, a=600, obb=False, size=320.0, score_pow=2.0):
     pick = rng.integers(0, 12, (b, a))
     p[:, 0:2] = np.take_along_axis(centres, pick[:, None, :], 2) + rng.normal(0, 6, (b, 2, a))
     p[:, 2:4] = rng.uniform(2, 60, (b, 2, a))
-    p[:, 4:4 + nc] = rng.uniform(0, 1, (b, nc, a)) ** score_pow
+    p[:, 4 : 4 + nc] = rng.uniform(0, 1, (b, nc, a)) ** score_pow
     if obb:
         p[:, -1] = rng.uniform(-np.pi / 4, 3 * np.pi / 4, (b, a))
     return p
@@ -99,7 +99,7 @@ def test_many_classes_match_torch():
 def test_score_ties_keep_the_lower_index(obb):
     """Equal scores everywhere: the greedy pass visits them in index order, as the torch one does."""
     p = _prediction(np.random.default_rng(8), obb=obb, a=400)
-    p[:, 4:-1 if obb else None] = 0.5
+    p[:, 4 : -1 if obb else None] = 0.5
     p[:, 4, ::3] = 0.75
     for kw in (dict(), dict(multi_label=True), dict(agnostic=True)):
         got, want = _both(p, obb, conf_thres=0.25, **kw)
@@ -158,8 +158,9 @@ def test_box_iou_is_bitwise_the_torch_one():
 
 def test_probiou_and_polygon_iou_match_torch():
     rng = np.random.default_rng(12)
-    b = np.concatenate((rng.uniform(0, 100, (150, 2)), rng.uniform(0.5, 40, (150, 2)),
-                        rng.uniform(-1, 3, (150, 1))), 1).astype(np.float32)
+    b = np.concatenate(
+        (rng.uniform(0, 100, (150, 2)), rng.uniform(0.5, 40, (150, 2)), rng.uniform(-1, 3, (150, 1))), 1
+    ).astype(np.float32)
     b[::10, 2] = 0.0
     tb = torch.from_numpy(b)
     got, want = np_iou.pairwise_probiou(b, b), ops.pairwise_probiou(tb, tb).numpy()
@@ -177,8 +178,16 @@ def test_probiou_and_polygon_iou_match_torch():
 
 
 def test_polygon_iou_analytic_cases():
-    boxes = np.array([[0, 0, 10, 10, 0], [10, 0, 10, 10, 0], [5, 0, 10, 10, 0], [0, 0, 10, 10, np.pi / 2],
-                      [0, 0, 10, 10, np.pi / 4], [0, 0, 0, 10, 0.3]])
+    boxes = np.array(
+        [
+            [0, 0, 10, 10, 0],
+            [10, 0, 10, 10, 0],
+            [5, 0, 10, 10, 0],
+            [0, 0, 10, 10, np.pi / 2],
+            [0, 0, 10, 10, np.pi / 4],
+            [0, 0, 0, 10, 0.3],
+        ]
+    )
     iou = np_poly.pairwise_polygon_iou(boxes, boxes)
     assert iou[0, 0] == pytest.approx(1, abs=1e-6)
     assert iou[0, 1] == pytest.approx(0, abs=1e-6)  # touching along a side
@@ -187,8 +196,9 @@ def test_polygon_iou_analytic_cases():
     octagon = 200 * (np.sqrt(2) - 1)  # square and its 45-degree turn intersect in a regular octagon
     assert iou[0, 4] == pytest.approx(octagon / (200 - octagon), abs=1e-6)
     assert (iou[5] == 0).all()  # zero-width box
-    np.testing.assert_allclose(np_poly.polygon_iou(boxes, boxes[[2, 2, 0, 0, 0, 0]]),
-                               iou[np.arange(6), [2, 2, 0, 0, 0, 0]], atol=1e-7)
+    np.testing.assert_allclose(
+        np_poly.polygon_iou(boxes, boxes[[2, 2, 0, 0, 0, 0]]), iou[np.arange(6), [2, 2, 0, 0, 0, 0]], atol=1e-7
+    )
 
 
 def test_direct_nms_functions_match_torch():
@@ -199,13 +209,15 @@ def test_direct_nms_functions_match_torch():
     idxs = rng.integers(0, 3, 400)
     tb, ts, ti = torch.from_numpy(boxes), torch.from_numpy(scores), torch.from_numpy(idxs)
     np.testing.assert_array_equal(np_nms.nms(boxes, scores, 0.5), ops.nms(tb, ts, 0.5).numpy())
-    np.testing.assert_array_equal(np_nms.batched_nms(boxes, scores, idxs, 0.5),
-                                  ops.batched_nms(tb, ts, ti, 0.5).numpy())
+    np.testing.assert_array_equal(
+        np_nms.batched_nms(boxes, scores, idxs, 0.5), ops.batched_nms(tb, ts, ti, 0.5).numpy()
+    )
     rb = np.concatenate((xy, rng.uniform(5, 60, (400, 2)), rng.uniform(0, 3, (400, 1))), 1).astype(np.float32)
     trb = torch.from_numpy(rb)
     for measure in ("probiou", "polygon"):
-        np.testing.assert_array_equal(np_nms.rotated_nms(rb, scores, 0.3, measure, idxs),
-                                      ops.rotated_nms(trb, ts, 0.3, measure, ti).numpy())
+        np.testing.assert_array_equal(
+            np_nms.rotated_nms(rb, scores, 0.3, measure, idxs), ops.rotated_nms(trb, ts, 0.3, measure, ti).numpy()
+        )
 
 
 def test_greedy_result_does_not_depend_on_chunk():

@@ -36,8 +36,9 @@ def _run(capsys, *argv):
 
 
 def test_folder_to_drawn_images_labels_and_json(capsys, source_dir, det_onnx, tmp_path):
-    rc, out, err = _run(capsys, source_dir, "--model", det_onnx, "--project", tmp_path, "--save-json", "--quiet",
-                        "--conf", "0.3")
+    rc, out, err = _run(
+        capsys, source_dir, "--model", det_onnx, "--project", tmp_path, "--save-json", "--quiet", "--conf", "0.3"
+    )
     assert rc == 0, err
     run = tmp_path / "exp"
     assert f"Results saved to {run}" in out and "images/s" in out and "1 skipped" in out
@@ -56,8 +57,18 @@ def test_folder_to_drawn_images_labels_and_json(capsys, source_dir, det_onnx, tm
 
 
 def test_next_free_run_name_is_the_engines(capsys, source_dir, det_onnx, tmp_path):
-    args = (source_dir / "a.jpg", "--model", det_onnx, "--project", tmp_path / "runs", "--name", "demo", "--quiet",
-            "--no-draw", "--no-save-txt")
+    args = (
+        source_dir / "a.jpg",
+        "--model",
+        det_onnx,
+        "--project",
+        tmp_path / "runs",
+        "--name",
+        "demo",
+        "--quiet",
+        "--no-draw",
+        "--no-save-txt",
+    )
     assert _run(capsys, *args)[0] == 0 and _run(capsys, *args)[0] == 0
     assert sorted(p.name for p in (tmp_path / "runs").iterdir()) == ["demo", "demo2"]
     assert not any((tmp_path / "runs" / "demo").iterdir())  # nothing asked for, nothing written
@@ -65,20 +76,35 @@ def test_next_free_run_name_is_the_engines(capsys, source_dir, det_onnx, tmp_pat
 
 def test_checkpoint_and_onnx_write_the_same_labels(capsys, source_dir, det_pt, det_onnx, tmp_path, match):
     for model, name in ((det_pt, "pt"), (det_onnx, "onnx")):
-        rc, _, err = _run(capsys, source_dir, "--model", model, "--project", tmp_path, "--name", name, "--quiet",
-                          "--save-conf", "--no-draw", "--conf", "0.3")
+        rc, _, err = _run(
+            capsys,
+            source_dir,
+            "--model",
+            model,
+            "--project",
+            tmp_path,
+            "--name",
+            name,
+            "--quiet",
+            "--save-conf",
+            "--no-draw",
+            "--conf",
+            "0.3",
+        )
         assert rc == 0, err
     for stem in ("a", "b", "c"):
-        rows = [np.loadtxt(tmp_path / name / "labels" / f"{stem}.txt", ndmin=2).reshape(-1, 6)
-                for name in ("pt", "onnx")]
+        rows = [
+            np.loadtxt(tmp_path / name / "labels" / f"{stem}.txt", ndmin=2).reshape(-1, 6) for name in ("pt", "onnx")
+        ]
         # columns: cls, cx, cy, w, h, conf -> (boxes..., conf, cls) for the matcher
         pt, onnx = (np.concatenate((r[:, 1:5], r[:, 5:6], r[:, :1]), 1) for r in rows)
         match(pt, onnx, atol=1e-3, conf_atol=2e-4)
 
 
 def test_obb_labels_are_corner_lines(capsys, source_dir, obb_onnx, tmp_path):
-    rc, _, err = _run(capsys, source_dir / "a.jpg", "--model", obb_onnx, "--project", tmp_path, "--quiet",
-                      "--conf", "0.3")
+    rc, _, err = _run(
+        capsys, source_dir / "a.jpg", "--model", obb_onnx, "--project", tmp_path, "--quiet", "--conf", "0.3"
+    )
     assert rc == 0, err
     lines = (tmp_path / "exp" / "labels" / "a.txt").read_text().splitlines()
     assert lines and all(len(line.split()) == 9 for line in lines)
@@ -146,13 +172,17 @@ def test_user_mistakes_end_in_one_line_and_status_2(capsys, source_dir, det_onnx
 def test_bad_flags_exit_2_with_one_line(source_dir, det_onnx):
     """argparse errors, in a real process: one line naming the flag, status 2."""
     for flags, needle in ((["--conf", "2"], "--conf"), (["--max-det", "-1"], "--max-det"), ([], "--model")):
-        argv = [sys.executable, "-m", "uadlib.cli.predict", str(source_dir)] + (["--model", str(det_onnx)] if flags
-                                                                                 else []) + flags
+        argv = (
+            [sys.executable, "-m", "uadlib.cli.predict", str(source_dir)]
+            + (["--model", str(det_onnx)] if flags else [])
+            + flags
+        )
         proc = subprocess.run(argv, capture_output=True, text=True, timeout=120)
         assert proc.returncode == 2 and proc.stderr.count("\n") == 1 and needle in proc.stderr, proc.stderr
 
 
 def test_help_runs():
-    proc = subprocess.run([sys.executable, "-m", "uadlib.cli.predict", "--help"], capture_output=True, text=True,
-                          timeout=120)
+    proc = subprocess.run(
+        [sys.executable, "-m", "uadlib.cli.predict", "--help"], capture_output=True, text=True, timeout=120
+    )
     assert proc.returncode == 0 and "--save-txt" in proc.stdout and "--no-draw" in proc.stdout

@@ -56,8 +56,9 @@ def test_inverse_maps_are_the_validators(images):
     _, lb = letterbox_to(img, (160, 160))
     rp = (lb.gain, lb.pad)
     xyxy = np.array([[10, 30, 90, 100], [0, 25, 160, 135]], np.float32)
-    np.testing.assert_array_equal(unletterbox_xyxy(xyxy, lb, clip=False),
-                                  _unletterbox(torch.from_numpy(xyxy), rp, False).numpy())
+    np.testing.assert_array_equal(
+        unletterbox_xyxy(xyxy, lb, clip=False), _unletterbox(torch.from_numpy(xyxy), rp, False).numpy()
+    )
     clipped = unletterbox_xyxy(np.array([[-5, 0, 170, 170]], np.float32), lb)
     assert clipped.min() >= 0 and clipped[0, 2] <= 300 and clipped[0, 3] <= 200
     xywhr = np.array([[80, 80, 40, 10, 0.7]], np.float32)

@@ -34,12 +34,15 @@ def test_model_instances_and_single_images(det_model, images):
     assert det.warmup() is det
 
 
-@pytest.mark.parametrize("kwargs,match", [
-    (dict(imgsz=100), "not a multiple of the model's largest stride 32"),
-    (dict(device="bogus"), "device 'bogus' is not usable"),
-    (dict(names=["a"]), "names lists 1 classes; the model has 3"),
-    (dict(half=True), "half precision needs a CUDA device"),
-])
+@pytest.mark.parametrize(
+    "kwargs,match",
+    [
+        (dict(imgsz=100), "not a multiple of the model's largest stride 32"),
+        (dict(device="bogus"), "device 'bogus' is not usable"),
+        (dict(names=["a"]), "names lists 1 classes; the model has 3"),
+        (dict(half=True), "half precision needs a CUDA device"),
+    ],
+)
 def test_bad_settings(det_pt, kwargs, match):
     with pytest.raises(RuntimeInputError, match=match):
         TorchDetector(det_pt, **kwargs)

@@ -31,8 +31,12 @@ def test_inference_and_predict_never_import_torch(det_onnx, tmp_path, make_scene
     images = tmp_path / "images"
     images.mkdir()
     cv2.imwrite(str(images / "a.jpg"), make_scene(200, 300, 0))
-    proc = subprocess.run([sys.executable, "-c", CODE, str(det_onnx), str(images), str(tmp_path / "runs")],
-                          capture_output=True, text=True, timeout=180)
+    proc = subprocess.run(
+        [sys.executable, "-c", CODE, str(det_onnx), str(images), str(tmp_path / "runs")],
+        capture_output=True,
+        text=True,
+        timeout=180,
+    )
     assert proc.returncode == 0, proc.stderr
     assert "torch-free OK" in proc.stdout
     assert (tmp_path / "runs" / "exp" / "predictions.json").is_file()

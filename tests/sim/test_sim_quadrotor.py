@@ -38,8 +38,13 @@ def test_attitude_follows_a_first_order_lag():
 
 def test_wind_gust_shape_and_turbulence_level():
     t = np.arange(0, 1000, 0.01)
-    wind = WindField(mean=(1.0, 0.0, 0.0), turbulence_std=0.5, correlation_time_s=1.0,
-                     gusts=(Gust(10.0, 2.0, (0.0, 3.0, 0.0)),), seed=4).series(t)
+    wind = WindField(
+        mean=(1.0, 0.0, 0.0),
+        turbulence_std=0.5,
+        correlation_time_s=1.0,
+        gusts=(Gust(10.0, 2.0, (0.0, 3.0, 0.0)),),
+        seed=4,
+    ).series(t)
     calm = WindField(gusts=(Gust(10.0, 2.0, (0.0, 3.0, 0.0)),)).series(t)
     assert np.isclose(calm[np.searchsorted(t, 11.0), 1], 3.0)  # peak at mid-gust
     assert np.allclose(calm[t < 10.0], 0) and np.allclose(calm[t > 12.01], 0)

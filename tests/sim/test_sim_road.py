@@ -30,8 +30,7 @@ def test_short_scenario_has_no_collision(speed_kmh, perception):
 def test_series_and_stats_are_consistent():
     result = run_road_scenario(paper_road_scenario(50.0, duration=6.0), "clean", seed=1)
     series, stats = result.series(), result.stats()
-    assert set(series) == {"speed_kmh", "lateral_accel", "steer_deg", "yaw_rate_deg", "accel", "jerk",
-                           "steer_rate_deg"}
+    assert set(series) == {"speed_kmh", "lateral_accel", "steer_deg", "yaw_rate_deg", "accel", "jerk", "steer_rate_deg"}
     v, delta = result.states[:, 3], result.inputs[:, 1]
     assert np.allclose(series["lateral_accel"], v**2 * np.tan(delta) / result.params.wheelbase)
     assert np.allclose(series["yaw_rate_deg"], np.degrees(v * np.tan(delta) / result.params.wheelbase))

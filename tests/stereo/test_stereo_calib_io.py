@@ -19,8 +19,9 @@ from uadlib.stereo import (
 def calib():
     K = np.array([[700.0, 0, 330.0], [0, 701.0, 245.0], [0, 0, 1]])
     D = np.array([-0.1, 0.02, 0, 0, 0])
-    return rectify((640, 480), K, D, K, D, np.eye(3), np.array([-0.12, 0, 0]),
-                   rms_left=0.1, rms_right=0.12, rms_stereo=0.15)
+    return rectify(
+        (640, 480), K, D, K, D, np.eye(3), np.array([-0.12, 0, 0]), rms_left=0.1, rms_right=0.12, rms_stereo=0.15
+    )
 
 
 @pytest.mark.parametrize("suffix", [".yaml", ".yml", ".json"])

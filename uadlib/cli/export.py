@@ -1,9 +1,9 @@
 """uad-export WEIGHTS.pt | CONFIG.yaml: export a detector to a verified ONNX file (docs/export.md).
 
-    uad-export runs/train/exp/weights/best.pt                     # -> runs/train/exp/weights/best.onnx
-    uad-export uad-yolov8-v4.yaml --imgsz 480 640 --out v4.onnx   # the landing camera's 640x480 (h w)
-    uad-export best.pt --half                                     # fp16 -> best-fp16.onnx
-    uad-export best.pt --int8 --calib configs/data/synth-uad.yaml --calib-images 64
+uad-export runs/train/exp/weights/best.pt                     # -> runs/train/exp/weights/best.onnx
+uad-export uad-yolov8-v4.yaml --imgsz 480 640 --out v4.onnx   # the landing camera's 640x480 (h w)
+uad-export best.pt --half                                     # fp16 -> best-fp16.onnx
+uad-export best.pt --int8 --calib configs/data/synth-uad.yaml --calib-images 64
 """
 
 from __future__ import annotations
@@ -25,29 +25,54 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    ap = _Parser(prog=PROG, description="Export a detector to ONNX, check it and verify it against PyTorch "
-                                        "in onnxruntime.", epilog="Documentation: docs/export.md.")
-    ap.add_argument("model", metavar="WEIGHTS.pt|CONFIG.yaml", help="uadlib checkpoint, or a model config "
-                                                                     "(zoo name or YAML path; random weights)")
-    ap.add_argument("--imgsz", type=int, nargs="+", default=[640], metavar="N",
-                    help="input size: one value (square) or two (h w); rounded up to the model's max stride")
+    ap = _Parser(
+        prog=PROG,
+        description="Export a detector to ONNX, check it and verify it against PyTorch in onnxruntime.",
+        epilog="Documentation: docs/export.md.",
+    )
+    ap.add_argument(
+        "model",
+        metavar="WEIGHTS.pt|CONFIG.yaml",
+        help="uadlib checkpoint, or a model config (zoo name or YAML path; random weights)",
+    )
+    ap.add_argument(
+        "--imgsz",
+        type=int,
+        nargs="+",
+        default=[640],
+        metavar="N",
+        help="input size: one value (square) or two (h w); rounded up to the model's max stride",
+    )
     size = ap.add_mutually_exclusive_group()
     size.add_argument("--batch", type=int, default=1, help="fixed batch size (default 1)")
     size.add_argument("--dynamic", action="store_true", help="symbolic batch axis")
-    ap.add_argument("--opset", type=int, default=None,
-                    help="ONNX opset (default 17; 19 for models with deformable convs)")
-    ap.add_argument("--deform-op", choices=("DeformConv", "GridSample"), default=None,
-                    help="ONNX form of the deformable convs (default: DeformConv from opset 19 on)")
+    ap.add_argument(
+        "--opset", type=int, default=None, help="ONNX opset (default 17; 19 for models with deformable convs)"
+    )
+    ap.add_argument(
+        "--deform-op",
+        choices=("DeformConv", "GridSample"),
+        default=None,
+        help="ONNX form of the deformable convs (default: DeformConv from opset 19 on)",
+    )
     prec = ap.add_mutually_exclusive_group()
     prec.add_argument("--half", action="store_true", help="fp16 weights and activations (float32 input/output)")
     prec.add_argument("--int8", action="store_true", help="static int8 (QDQ) quantization; needs --calib")
     ap.add_argument("--calib", metavar="DATA.yaml", default=None, help="dataset YAML of the calibration images")
     ap.add_argument("--calib-images", type=int, default=64, metavar="N", help="calibration images (default 64)")
-    ap.add_argument("--out", metavar="PATH", default=None,
-                    help="output file (default: beside the weights, or ./NAME.onnx for a config)")
+    ap.add_argument(
+        "--out",
+        metavar="PATH",
+        default=None,
+        help="output file (default: beside the weights, or ./NAME.onnx for a config)",
+    )
     ap.add_argument("--nc", type=int, default=None, help="class count of a model config")
-    ap.add_argument("--threads", type=int, default=os.cpu_count() or 1,
-                    help="onnxruntime threads for the latency figure (default: all cores)")
+    ap.add_argument(
+        "--threads",
+        type=int,
+        default=os.cpu_count() or 1,
+        help="onnxruntime threads for the latency figure (default: all cores)",
+    )
     return ap
 
 
@@ -68,11 +93,15 @@ def _summary(report, threads: int) -> list[str]:
     rel = ", ".join(f"{k} {v:.2g}" for k, v in ver["relative_error"].items())
     if meta["precision"] == "int8":
         corr = ", ".join(f"{k} {v:.4f}" for k, v in ver["correlation"].items())
-        check = (f"int8 vs PyTorch fp32 on {ver['images']} calibration images: max |diff| {ver['max_abs_diff']:.3g}; "
-                 f"relative error {rel}; correlation {corr}")
+        check = (
+            f"int8 vs PyTorch fp32 on {ver['images']} calibration images: max |diff| {ver['max_abs_diff']:.3g}; "
+            f"relative error {rel}; correlation {corr}"
+        )
     else:
-        check = (f"{meta['precision']} vs PyTorch fp32: max |diff| {ver['max_abs_diff']:.3g}; relative error {rel} "
-                 f"(bound {ver['tolerance']:g})")
+        check = (
+            f"{meta['precision']} vs PyTorch fp32: max |diff| {ver['max_abs_diff']:.3g}; relative error {rel} "
+            f"(bound {ver['tolerance']:g})"
+        )
     return [
         f"{PROG}: {meta['source']} ({meta['task']}, nc={meta['nc']}) -> {report.path}",
         f"  {meta['precision']}, opset {meta['opset']}, input {h}x{w} (h x w), {batch}, deformable convs: {dcn}",
@@ -101,10 +130,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # the report carries export_detector's own warnings
-            report = export_detector_report(args.model, args.out, imgsz=imgsz, opset=args.opset,
-                                            dynamic=args.dynamic, half=args.half, batch=args.batch,
-                                            int8=args.int8, calib=args.calib, calib_images=args.calib_images,
-                                            nc=args.nc, deform_op=args.deform_op)
+            report = export_detector_report(
+                args.model,
+                args.out,
+                imgsz=imgsz,
+                opset=args.opset,
+                dynamic=args.dynamic,
+                half=args.half,
+                batch=args.batch,
+                int8=args.int8,
+                calib=args.calib,
+                calib_images=args.calib_images,
+                nc=args.nc,
+                deform_op=args.deform_op,
+            )
     except ExportError as e:
         print(f"{PROG}: {_one_line(e)}", file=sys.stderr)
         return 2

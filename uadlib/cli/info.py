@@ -29,9 +29,11 @@ def main(argv: list[str] | None = None) -> int:
     print(model.info(args.imgsz, verbose=False))
     if not args.no_flops:
         p = profile(model, imgsz=args.imgsz)
-        print(f"GFLOPs @ {args.imgsz}: {p['gflops']:.2f} (all operators), {p['gflops_conv']:.2f} "
-              f"(conv/linear modules only, the papers' convention); size {p['size_mb_fp16']:.2f} MB fp16, "
-              f"{p['size_mb_fp32']:.2f} MB fp32")
+        print(
+            f"GFLOPs @ {args.imgsz}: {p['gflops']:.2f} (all operators), {p['gflops_conv']:.2f} "
+            f"(conv/linear modules only, the papers' convention); size {p['size_mb_fp16']:.2f} MB fp16, "
+            f"{p['size_mb_fp32']:.2f} MB fp32"
+        )
     return 0
 
 

@@ -55,16 +55,24 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--model", required=True, help="ONNX file exported by uadlib (.onnx) or uadlib checkpoint (.pt)")
     ap.add_argument("--conf", type=_unit, default=0.25, help="confidence threshold (default 0.25)")
     ap.add_argument("--iou", type=_unit, default=0.7, help="NMS IoU threshold (default 0.7)")
-    ap.add_argument("--imgsz", type=_positive, default=None,
-                    help=".pt: square input size (default: the training size); .onnx: must equal the exported size")
+    ap.add_argument(
+        "--imgsz",
+        type=_positive,
+        default=None,
+        help=".pt: square input size (default: the training size); .onnx: must equal the exported size",
+    )
     ap.add_argument("--device", default="cpu", help="cpu, cuda or cuda:N (default cpu)")
     ap.add_argument("--threads", type=_positive, default=None, help="intra-op threads (default: the runtime's)")
     ap.add_argument("--batch", type=_positive, default=8, help="images per model call for dynamic-batch models")
     ap.add_argument("--max-det", type=_positive, default=300, help="detections kept per image (default 300)")
     ap.add_argument("--classes", type=_classes, nargs="+", default=None, metavar="ID", help="keep only these class ids")
     ap.add_argument("--agnostic", action="store_true", help="class-agnostic NMS")
-    ap.add_argument("--save-txt", action=argparse.BooleanOptionalAction, default=True,
-                    help="write YOLO-format labels/NAME.txt (default on)")
+    ap.add_argument(
+        "--save-txt",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="write YOLO-format labels/NAME.txt (default on)",
+    )
     ap.add_argument("--save-conf", action="store_true", help="append the confidence to each label line")
     ap.add_argument("--save-json", action="store_true", help="write predictions.json")
     ap.add_argument("--no-draw", action="store_true", help="do not write annotated images and videos")
@@ -92,8 +100,16 @@ def build_detector(args):
 
     model = Path(args.model)
     classes = None if args.classes is None else [c for group in args.classes for c in group]
-    common = dict(conf=args.conf, iou=args.iou, threads=args.threads, imgsz=args.imgsz, classes=classes,
-                  agnostic=args.agnostic, max_det=args.max_det, batch=args.batch)
+    common = dict(
+        conf=args.conf,
+        iou=args.iou,
+        threads=args.threads,
+        imgsz=args.imgsz,
+        classes=classes,
+        agnostic=args.agnostic,
+        max_det=args.max_det,
+        batch=args.batch,
+    )
     if model.suffix.lower() == ".onnx":
         from uadlib.runtime import Detector
 
@@ -123,8 +139,17 @@ def main(argv: list[str] | None = None) -> int:
         resolve_source(args.source)  # a bad source fails before the model loads
         detector = build_detector(args)
         save_dir = increment_path(Path(args.project) / args.name, exist_ok=args.exist_ok)
-        summary = predict_source(detector, args.source, save_dir, save_txt=args.save_txt, save_conf=args.save_conf,
-                                 save_json=args.save_json, draw=not args.no_draw, progress=not args.quiet, warn=warn)
+        summary = predict_source(
+            detector,
+            args.source,
+            save_dir,
+            save_txt=args.save_txt,
+            save_conf=args.save_conf,
+            save_json=args.save_json,
+            draw=not args.no_draw,
+            progress=not args.quiet,
+            warn=warn,
+        )
     except RuntimeInputError as e:
         print(f"{PROG}: {e}", file=sys.stderr)
         return 2

@@ -1,7 +1,7 @@
 """``uad-synth``: write a synthetic dataset folder and its dataset YAML.
 
-    uad-synth uad runs/data/synth-uad --n-train 500 --n-val 100 --imgsz 320 --seed 0 [--merge-classes]
-    uad-synth landing runs/data/synth-landing --n-train 500
+uad-synth uad runs/data/synth-uad --n-train 500 --n-val 100 --imgsz 320 --seed 0 [--merge-classes]
+uad-synth landing runs/data/synth-landing --n-train 500
 """
 
 from __future__ import annotations
@@ -12,16 +12,20 @@ from collections.abc import Sequence
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="uad-synth", description="Generate a synthetic UAV dataset (YOLO format).")
-    parser.add_argument("kind", choices=("uad", "landing"),
-                        help="uad: forward-view obstacles (boxes); landing: top-down landing scenes (oriented boxes)")
+    parser.add_argument(
+        "kind",
+        choices=("uad", "landing"),
+        help="uad: forward-view obstacles (boxes); landing: top-down landing scenes (oriented boxes)",
+    )
     parser.add_argument("out", help="output folder (holds images/, labels/ and data.yaml)")
     parser.add_argument("--n-train", type=int, default=200, help="training images (default 200)")
     parser.add_argument("--n-val", type=int, default=50, help="validation images (default 50)")
     parser.add_argument("--n-test", type=int, default=0, help="test images (default 0)")
     parser.add_argument("--imgsz", type=int, default=320, help="image side in pixels (default 320)")
     parser.add_argument("--seed", type=int, default=0, help="random seed; the same seed gives identical files")
-    parser.add_argument("--merge-classes", action="store_true",
-                        help="uad only: one 'obstacle' class instead of pole/tree/car/person")
+    parser.add_argument(
+        "--merge-classes", action="store_true", help="uad only: one 'obstacle' class instead of pole/tree/car/person"
+    )
     return parser
 
 

@@ -1,11 +1,11 @@
 """``uad-train``: train a detector from a recipe YAML with ``key=value`` overrides.
 
-    uad-train                                       # yolov8n on the synthetic UAD set, paper 000's settings
-    uad-train recipes/uad-yolov8-synth.yaml epochs=50 batch=16
-    uad-train model=uad-yolov8-v4.yaml data=configs/data/uad-obstacle.yaml
-    uad-train --resume runs/train/exp3              # continue an interrupted run exactly
-    uad-train --defaults                            # print every key with its default
-    torchrun --nproc_per_node 4 -m uadlib.cli.train recipes/uad-yolov8-synth.yaml   # DDP
+uad-train                                       # yolov8n on the synthetic UAD set, paper 000's settings
+uad-train recipes/uad-yolov8-synth.yaml epochs=50 batch=16
+uad-train model=uad-yolov8-v4.yaml data=configs/data/uad-obstacle.yaml
+uad-train --resume runs/train/exp3              # continue an interrupted run exactly
+uad-train --defaults                            # print every key with its default
+torchrun --nproc_per_node 4 -m uadlib.cli.train recipes/uad-yolov8-synth.yaml   # DDP
 """
 
 from __future__ import annotations
@@ -17,10 +17,16 @@ from collections.abc import Sequence
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
-        prog="uad-train", description="Train a detector (one YAML holds model, data and hyperparameters).",
-        epilog="Keys and defaults: uad-train --defaults; documentation: docs/training.md.")
-    parser.add_argument("args", nargs="*", metavar="CONFIG.yaml | key=value",
-                        help="an optional recipe YAML first, then overrides such as lr0=0.001 cos_lr=true")
+        prog="uad-train",
+        description="Train a detector (one YAML holds model, data and hyperparameters).",
+        epilog="Keys and defaults: uad-train --defaults; documentation: docs/training.md.",
+    )
+    parser.add_argument(
+        "args",
+        nargs="*",
+        metavar="CONFIG.yaml | key=value",
+        help="an optional recipe YAML first, then overrides such as lr0=0.001 cos_lr=true",
+    )
     parser.add_argument("--resume", metavar="RUN_DIR", help="continue the run in RUN_DIR (or from its last.pt)")
     parser.add_argument("--defaults", action="store_true", help="print the default configuration and exit")
     return parser
@@ -73,9 +79,11 @@ def main(argv: Sequence[str] | None = None) -> int:
 def one_line(error: BaseException, limit: int = 600) -> str:
     """An error message on one line: its first line, then the gist of the rest (a data report ...)."""
     lines = [ln.strip() for ln in str(error).splitlines() if ln.strip()] or [type(error).__name__]
-    text = lines[0] + (" (" + "; ".join(lines[1:4]) + ("; ..." if len(lines) > 4 else "") + ")" if len(lines) > 1
-                       else "")
-    return text if len(text) <= limit else text[:limit - 3] + "..."
+    text = lines[0] + (
+        " (" + "; ".join(lines[1:4]) + ("; ..." if len(lines) > 4 else "") + ")" if len(lines) > 1 else ""
+    )
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
 
 if __name__ == "__main__":  # torchrun -m uadlib.cli.train ... and python -m uadlib.cli.train ...
     sys.exit(main())

@@ -20,17 +20,32 @@ data, an empty split, or class counts that differ (the message names both).
 
 
 def _parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="uad-val", description=__doc__.splitlines()[0], epilog=EPILOG,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        prog="uad-val",
+        description=__doc__.splitlines()[0],
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     ap.add_argument("model", help="uadlib checkpoint (.pt) or ONNX file exported by uadlib (.onnx)")
-    ap.add_argument("--data", default=None,
-                    help="dataset YAML or a name in configs/data/ (default: the checkpoint's training data, "
-                         "else the synthetic UAD set)")
-    ap.add_argument("--single-cls", action=argparse.BooleanOptionalAction, default=None,
-                    help="evaluate every class as one (default: as the checkpoint was trained; ONNX: off)")
+    ap.add_argument(
+        "--data",
+        default=None,
+        help="dataset YAML or a name in configs/data/ (default: the checkpoint's training data, "
+        "else the synthetic UAD set)",
+    )
+    ap.add_argument(
+        "--single-cls",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="evaluate every class as one (default: as the checkpoint was trained; ONNX: off)",
+    )
     ap.add_argument("--split", default="val", choices=("train", "val", "test"))
-    ap.add_argument("--imgsz", type=int, default=None,
-                    help="input size (default: the ONNX file's, else the checkpoint's training imgsz, else 640)")
+    ap.add_argument(
+        "--imgsz",
+        type=int,
+        default=None,
+        help="input size (default: the ONNX file's, else the checkpoint's training imgsz, else 640)",
+    )
     ap.add_argument("--batch", type=int, default=16)
     ap.add_argument("--conf", type=float, default=0.001, help="confidence threshold before NMS")
     ap.add_argument("--iou", type=float, default=0.7, help="NMS IoU threshold")
@@ -69,12 +84,14 @@ def _default_imgsz(model, train_args: dict | None) -> int:
 
 def _check_args(args: argparse.Namespace) -> str | None:
     """The first option out of range, as a one-line message (None when all are usable)."""
-    checks = [("--batch", args.batch, args.batch >= 1, "an integer >= 1"),
-              ("--conf", args.conf, 0.0 <= args.conf <= 1.0, "a number in [0, 1]"),
-              ("--iou", args.iou, 0.0 <= args.iou <= 1.0, "a number in [0, 1]"),
-              ("--max-det", args.max_det, args.max_det >= 1, "an integer >= 1"),
-              ("--workers", args.workers, args.workers >= 0, "an integer >= 0"),
-              ("--imgsz", args.imgsz, args.imgsz is None or args.imgsz >= 32, "an integer >= 32")]
+    checks = [
+        ("--batch", args.batch, args.batch >= 1, "an integer >= 1"),
+        ("--conf", args.conf, 0.0 <= args.conf <= 1.0, "a number in [0, 1]"),
+        ("--iou", args.iou, 0.0 <= args.iou <= 1.0, "a number in [0, 1]"),
+        ("--max-det", args.max_det, args.max_det >= 1, "an integer >= 1"),
+        ("--workers", args.workers, args.workers >= 0, "an integer >= 0"),
+        ("--imgsz", args.imgsz, args.imgsz is None or args.imgsz >= 32, "an integer >= 32"),
+    ]
     for flag, value, ok, expected in checks:
         if not ok:
             return f"{flag}: expected {expected}, got {value}"
@@ -115,8 +132,9 @@ def _run(args: argparse.Namespace) -> int:
     try:
         model, trained, train_args = _load(args.model, args.device)
         data = eval_dataset(args.data, args.single_cls, trained)
-        check_class_count(model.nc, data["nc"], data["single_cls"], model_label=args.model,
-                          data_label=str(data["yaml_file"]))
+        check_class_count(
+            model.nc, data["nc"], data["single_cls"], model_label=args.model, data_label=str(data["yaml_file"])
+        )
     except ClassCountMismatch as e:
         hint = "pass --single-cls to evaluate every class as one, or a --data with the model's classes"
         print(f"uad-val: {e} ({', '.join(data['names'])}); {hint}", file=sys.stderr)
@@ -135,24 +153,42 @@ def _run(args: argparse.Namespace) -> int:
         if note:
             print(f"uad-val: warning: {note}", file=sys.stderr)
     task = getattr(model, "task", "detect")
-    dataset = YOLODataset(images, imgsz=imgsz, task=task, augment=False,
-                          nc=None if data["single_cls"] else data["nc"], single_cls=data["single_cls"],
-                          name=args.split)
+    dataset = YOLODataset(
+        images,
+        imgsz=imgsz,
+        task=task,
+        augment=False,
+        nc=None if data["single_cls"] else data["nc"],
+        single_cls=data["single_cls"],
+        name=args.split,
+    )
     loader = build_dataloader(dataset, args.batch, workers=args.workers, shuffle=False)
     save_dir = increment_path(Path(args.project) / args.name)
     single = " as one class" if data["single_cls"] else ""
-    print(f"uad-val: {args.model} on {data['yaml_file']} ({args.split}, {len(dataset)} images{single}), "
-          f"imgsz {imgsz}")
+    print(f"uad-val: {args.model} on {data['yaml_file']} ({args.split}, {len(dataset)} images{single}), imgsz {imgsz}")
     try:
-        validate(model, loader, names=data["names"], conf=args.conf, iou=args.iou, max_det=args.max_det,
-                 device=args.device, save_dir=save_dir, plots=not args.no_plots, save_json=args.save_json,
-                 obb=task == "obb", progress=True, single_cls=data["single_cls"])
+        validate(
+            model,
+            loader,
+            names=data["names"],
+            conf=args.conf,
+            iou=args.iou,
+            max_det=args.max_det,
+            device=args.device,
+            save_dir=save_dir,
+            plots=not args.no_plots,
+            save_json=args.save_json,
+            obb=task == "obb",
+            progress=True,
+            single_cls=data["single_cls"],
+        )
     except BaseException:
         if save_dir.is_dir() and not any(save_dir.iterdir()):
             save_dir.rmdir()  # a failed validation leaves no empty run folder behind
         raise
     print(f"Results saved to {save_dir}")
     return 0
+
 
 if __name__ == "__main__":
     raise SystemExit(main())

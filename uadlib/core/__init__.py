@@ -10,6 +10,12 @@ from uadlib.core.boxes import corners2xywhr, corners2xyxy, xywh2xyxy, xywhr2corn
 from uadlib.core.files import atomic_write, increment_path
 
 __all__ = [
-    "atomic_write", "corners2xywhr", "corners2xyxy", "increment_path", "xywh2xyxy", "xywhr2corners", "xyxy2corners",
+    "atomic_write",
+    "corners2xywhr",
+    "corners2xyxy",
+    "increment_path",
+    "xywh2xyxy",
+    "xywhr2corners",
+    "xyxy2corners",
     "xyxy2xywh",
 ]

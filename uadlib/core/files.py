@@ -46,8 +46,9 @@ def increment_path(path: str | os.PathLike, exist_ok: bool = False) -> Path:
 
 
 @contextmanager
-def atomic_write(path: str | os.PathLike, mode: str = "wb", *, fsync: bool = True,
-                 encoding: str | None = None) -> Iterator[IO[Any]]:
+def atomic_write(
+    path: str | os.PathLike, mode: str = "wb", *, fsync: bool = True, encoding: str | None = None
+) -> Iterator[IO[Any]]:
     """Open a temporary file beside ``path``; on a clean exit rename it over ``path``.
 
     The temporary file is ``.NAME.XXXXXX.tmp`` in the same folder (a rename is atomic only within
@@ -106,8 +107,10 @@ class RunLock:
                 owner = os.pread(self._fd, 32, 0).decode("ascii", "replace").strip() or "unknown"
                 os.close(self._fd)
                 self._fd = None
-                raise RunDirLocked(f"{self.folder} is in use by another run (pid {owner}); wait for it to end, "
-                                   "or choose another name (or exist_ok=false)") from None
+                raise RunDirLocked(
+                    f"{self.folder} is in use by another run (pid {owner}); wait for it to end, "
+                    "or choose another name (or exist_ok=false)"
+                ) from None
         os.ftruncate(self._fd, 0)
         os.pwrite(self._fd, f"{os.getpid()}\n".encode(), 0)
 

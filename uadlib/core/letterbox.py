@@ -71,7 +71,7 @@ def rect_shapes(hw: np.ndarray, imgsz: int, batch_size: int, stride: int = 32, p
     n_batches = math.ceil(len(aspect) / batch_size)
     shapes = np.ones((n_batches, 2))
     for b in range(n_batches):
-        ar = aspect[b * batch_size:(b + 1) * batch_size]
+        ar = aspect[b * batch_size : (b + 1) * batch_size]
         lo, hi = ar.min(), ar.max()
         if hi < 1:  # all landscape: height shrinks
             shapes[b] = (hi, 1)

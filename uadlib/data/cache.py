@@ -51,12 +51,19 @@ def save_cache(path: Path, key: str, records: dict[str, np.ndarray], report: Dat
     try:
         with atomic_write(path, fsync=False) as fh:
             # allow_pickle is savez's default, spelled out so that no key of **records can be taken for it
-            np.savez(fh, version=np.int64(CACHE_VERSION), hash=np.str_(key), report=np.str_(report.to_json()),
-                     allow_pickle=True, **records)
+            np.savez(
+                fh,
+                version=np.int64(CACHE_VERSION),
+                hash=np.str_(key),
+                report=np.str_(report.to_json()),
+                allow_pickle=True,
+                **records,
+            )
     except OSError as err:
         if not os.access(path.parent, os.W_OK):
-            warnings.warn(f"label cache not written: {path.parent} is not writable ({err.strerror or err})",
-                          stacklevel=3)
+            warnings.warn(
+                f"label cache not written: {path.parent} is not writable ({err.strerror or err})", stacklevel=3
+            )
         else:
             warnings.warn(f"label cache not written to {path}: {err}", stacklevel=3)
         return False

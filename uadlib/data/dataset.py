@@ -184,8 +184,17 @@ class YOLODataset(Dataset):
         else:
             img, cls, corners, area0, ratio_pad, i = self._plain(i, (s, s))
         img, cls, corners, area0 = random_affine(
-            img, cls, corners, area0, self.rng, (s, s), self.task,
-            hyp["degrees"], hyp["translate"], hyp["scale"], hyp["shear"],
+            img,
+            cls,
+            corners,
+            area0,
+            self.rng,
+            (s, s),
+            self.task,
+            hyp["degrees"],
+            hyp["translate"],
+            hyp["scale"],
+            hyp["shear"],
         )
         return img, cls, corners, ratio_pad, i
 
@@ -247,8 +256,9 @@ class YOLODataset(Dataset):
         counts = [len(b["cls"]) for b in batch]
         return {
             "img": torch.stack([b["img"] for b in batch]),
-            "batch_idx": torch.repeat_interleave(torch.arange(len(batch), dtype=torch.float32),
-                                                 torch.tensor(counts, dtype=torch.long)),
+            "batch_idx": torch.repeat_interleave(
+                torch.arange(len(batch), dtype=torch.float32), torch.tensor(counts, dtype=torch.long)
+            ),
             "cls": torch.cat([b["cls"] for b in batch]),
             "bboxes": torch.cat([b["bboxes"] for b in batch]),
             "im_file": [b["im_file"] for b in batch],
@@ -273,5 +283,7 @@ class YOLODataset(Dataset):
         self.rng = np.random.default_rng(seed)
 
     def __repr__(self) -> str:
-        return (f"YOLODataset({self.report.name!r}, {len(self)} images, task={self.task}, imgsz={self.imgsz}, "
-                f"augment={self.augment}, rect={self.rect})")
+        return (
+            f"YOLODataset({self.report.name!r}, {len(self)} images, task={self.task}, imgsz={self.imgsz}, "
+            f"augment={self.augment}, rect={self.rect})"
+        )

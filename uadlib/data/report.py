@@ -82,14 +82,17 @@ class DatasetReport:
         if beyond is None:
             return None
         n, top = beyond
-        return (f"{self.name}: {n} label line(s) have a class id beyond the dataset YAML's names (highest id {top}); "
-                "they are dropped: do the labels and the YAML's names agree?")
+        return (
+            f"{self.name}: {n} label line(s) have a class id beyond the dataset YAML's names (highest id {top}); "
+            "they are dropped: do the labels and the YAML's names agree?"
+        )
 
     def summary(self, note: str = "") -> str:
         """A human-readable summary: totals, then each problem kind with its rule and files."""
         lines = [
             f"{self.name}: {self.n_images} images, {self.n_valid} usable, {self.n_boxes} boxes"
-            + ("" if self.counts else ", no problems found") + (f" ({note})" if note else "")
+            + ("" if self.counts else ", no problems found")
+            + (f" ({note})" if note else "")
         ]
         mismatch = self.classes_beyond_message()
         if mismatch:
@@ -107,8 +110,13 @@ class DatasetReport:
 
     def to_json(self) -> str:
         return json.dumps(
-            {"name": self.name, "n_images": self.n_images, "n_valid": self.n_valid,
-             "n_boxes": self.n_boxes, "problems": self.problems}
+            {
+                "name": self.name,
+                "n_images": self.n_images,
+                "n_valid": self.n_valid,
+                "n_boxes": self.n_boxes,
+                "problems": self.problems,
+            }
         )
 
     @classmethod

@@ -43,8 +43,9 @@ def _obb_to_xywhr(labels: np.ndarray, shapes: np.ndarray, counts: np.ndarray) ->
     return np.concatenate((labels[:, :1], xywhr), axis=1).astype(np.float32)
 
 
-def scan_images(im_files, task: str = "detect", nc: int | None = None, name: str = "dataset",
-                workers: int | None = None) -> tuple[dict[str, np.ndarray], DatasetReport]:
+def scan_images(
+    im_files, task: str = "detect", nc: int | None = None, name: str = "dataset", workers: int | None = None
+) -> tuple[dict[str, np.ndarray], DatasetReport]:
     """Verify every image and parse every label file (no cache).
 
     Returns:
@@ -89,8 +90,9 @@ def scan_images(im_files, task: str = "detect", nc: int | None = None, name: str
     return records, report
 
 
-def scan_dataset(im_files, task: str = "detect", nc: int | None = None, name: str = "dataset",
-                 use_cache: bool = True) -> tuple[dict[str, np.ndarray], DatasetReport, bool]:
+def scan_dataset(
+    im_files, task: str = "detect", nc: int | None = None, name: str = "dataset", use_cache: bool = True
+) -> tuple[dict[str, np.ndarray], DatasetReport, bool]:
     """:func:`scan_images` through the label cache; returns ``(records, report, from_cache)``."""
     im_files = [str(f) for f in im_files]
     if not im_files:

@@ -15,7 +15,23 @@ from uadlib.engine.trainer import Trainer, load_pretrained, resume, train
 from uadlib.engine.validator import validate
 
 __all__ = [
-    "DEFAULTS", "EpochSampler", "ModelEMA", "NonFiniteGuard", "NonFiniteLossError", "SeededDataset",
-    "TrainConfigError", "Trainer", "build_optimizer", "increment_path", "load_pretrained", "lr_factor",
-    "param_groups", "parse_overrides", "plot_results", "resolve_config", "resume", "train", "validate",
+    "DEFAULTS",
+    "EpochSampler",
+    "ModelEMA",
+    "NonFiniteGuard",
+    "NonFiniteLossError",
+    "SeededDataset",
+    "TrainConfigError",
+    "Trainer",
+    "build_optimizer",
+    "increment_path",
+    "load_pretrained",
+    "lr_factor",
+    "param_groups",
+    "parse_overrides",
+    "plot_results",
+    "resolve_config",
+    "resume",
+    "train",
+    "validate",
 ]

@@ -32,8 +32,14 @@ from uadlib.core.files import atomic_write
 from uadlib.models.checkpoint import read_checkpoint
 
 # validator keys -> results.csv column names (after "metrics/")
-SCALAR_METRICS = {"mp": "precision", "mr": "recall", "f1": "F1", "map50": "mAP50", "map50_95": "mAP50-95",
-                  "fitness": "fitness"}
+SCALAR_METRICS = {
+    "mp": "precision",
+    "mr": "recall",
+    "f1": "F1",
+    "map50": "mAP50",
+    "map50_95": "mAP50-95",
+    "fitness": "fitness",
+}
 
 
 def scalar_metrics(metrics: Mapping[str, Any]) -> dict[str, float]:
@@ -77,8 +83,11 @@ def read_resume(run: str | os.PathLike) -> tuple[dict, Path]:
     except ValueError as e:
         why = load_error_text(e)
         alt = resumable_alternative(path)
-        hint = (f"; {alt[0]} is intact (epoch {alt[1] + 1}): uad-train --resume {alt[0]}" if alt
-                else "; no other readable checkpoint in its folder")
+        hint = (
+            f"; {alt[0]} is intact (epoch {alt[1] + 1}): uad-train --resume {alt[0]}"
+            if alt
+            else "; no other readable checkpoint in its folder"
+        )
         raise ValueError(f"cannot resume: {why}{hint}") from None
     run_dir = path.parent.parent if path.parent.name == "weights" else path.parent
     return ckpt, run_dir
@@ -93,7 +102,7 @@ def load_error_text(error: BaseException) -> str:
         text = text[:cut] + "refused by torch.load(weights_only=True): not only tensors and plain data"
     elif len(text) > 200:  # torch's messages run on with advice; the first sentence says what is wrong
         end = text.find(". ", text.find("("))
-        text = text[:end if 0 < end < 200 else 197] + "..."
+        text = text[: end if 0 < end < 200 else 197] + "..."
     text += ")" * (text.count("(") - text.count(")"))
     return text
 

@@ -27,9 +27,15 @@ class TrainConfigError(ValueError):
     """A training configuration that cannot be used; the message names the key (and the file)."""
 
 
-def _num(lo: float | None = None, hi: float | None = None, integer: bool = False, lo_open: bool = False,
-         optional: bool = False) -> Callable[[Any], str | None]:
+def _num(
+    lo: float | None = None,
+    hi: float | None = None,
+    integer: bool = False,
+    lo_open: bool = False,
+    optional: bool = False,
+) -> Callable[[Any], str | None]:
     """A check for a number within bounds; returns an error text or None."""
+
     def check(v: Any) -> str | None:
         if v is None and optional:
             return None
@@ -41,6 +47,7 @@ def _num(lo: float | None = None, hi: float | None = None, integer: bool = False
         if hi is not None and v > hi:
             return f"expected {kind} <= {hi}, got {v!r}"
         return None
+
     return check
 
 
@@ -60,6 +67,7 @@ def _str(optional: bool = False, choices: Iterable[str] | None = None) -> Callab
             close = difflib.get_close_matches(str(v), choices, n=1)
             return f"expected one of {choices}, got {v!r}" + (f"; did you mean {close[0]!r}?" if close else "")
         return None
+
     return check
 
 
@@ -76,12 +84,18 @@ def _balance(v: Any) -> str | None:
 
 OPTIMIZERS = ("SGD", "AdamW", "Adam")
 AUG_HELP = {
-    "hsv_h": "hue shift, fraction of the hue circle (+-)", "hsv_s": "saturation gain range (1 +- hsv_s)",
-    "hsv_v": "value gain range (1 +- hsv_v)", "degrees": "rotation range (+- degrees)",
-    "translate": "translation, fraction of the image (+-)", "scale": "zoom range (1 +- scale)",
-    "shear": "shear range (+- degrees)", "fliplr": "probability of a left-right flip",
-    "flipud": "probability of an up-down flip", "mosaic": "probability of a 4-image mosaic",
-    "mixup": "probability of mixup with a second sample", "close_mosaic": "final epochs without mosaic and mixup",
+    "hsv_h": "hue shift, fraction of the hue circle (+-)",
+    "hsv_s": "saturation gain range (1 +- hsv_s)",
+    "hsv_v": "value gain range (1 +- hsv_v)",
+    "degrees": "rotation range (+- degrees)",
+    "translate": "translation, fraction of the image (+-)",
+    "scale": "zoom range (1 +- scale)",
+    "shear": "shear range (+- degrees)",
+    "fliplr": "probability of a left-right flip",
+    "flipud": "probability of an up-down flip",
+    "mosaic": "probability of a 4-image mosaic",
+    "mixup": "probability of mixup with a second sample",
+    "close_mosaic": "final epochs without mosaic and mixup",
 }
 
 # (key, default, check, meaning) per group; the order is the order of args.yaml and of docs/training.md
@@ -94,8 +108,12 @@ GROUPS: dict[str, list[tuple[str, Any, Callable[[Any], str | None], str]]] = {
         ("single_cls", False, _bool, "train every class as one (paper 000's single 'obstacle' class)"),
         ("cache_images", False, _bool, "keep resized training images in memory"),
         ("workers", 8, _num(0, integer=True), "data-loading worker processes per rank (capped by the CPU count)"),
-        ("threads", None, _num(1, integer=True, optional=True),
-         "intra-op threads of each training process (null: automatic, from the cores it may use)"),
+        (
+            "threads",
+            None,
+            _num(1, integer=True, optional=True),
+            "intra-op threads of each training process (null: automatic, from the cores it may use)",
+        ),
     ],
     "optimisation": [
         ("epochs", 300, _num(1, integer=True), "training epochs"),
@@ -131,8 +149,10 @@ GROUPS: dict[str, list[tuple[str, Any, Callable[[Any], str | None], str]]] = {
         ("min_size", None, _num(0, optional=True), "OBB: ignore targets narrower than this (pixels, 2.0)"),
         ("v5_gain_scaling", True, _bool, "v5: scale gains by levels, classes and image size as YOLOv5 does"),
     ],
-    "augmentation": [(k, v, _num(0, integer=k == "close_mosaic"), AUG_HELP.get(k, "see docs/data.md"))
-                     for k, v in DEFAULT_AUG.items()],
+    "augmentation": [
+        (k, v, _num(0, integer=k == "close_mosaic"), AUG_HELP.get(k, "see docs/data.md"))
+        for k, v in DEFAULT_AUG.items()
+    ],
     "validation and early stopping": [
         ("val", True, _bool, "validate the EMA weights after every epoch"),
         ("conf", 0.001, _num(0, 1), "validation confidence threshold"),
@@ -157,8 +177,22 @@ GROUPS: dict[str, list[tuple[str, Any, Callable[[Any], str | None], str]]] = {
 
 DEFAULTS: dict[str, Any] = {k: v for rows in GROUPS.values() for k, v, _, _ in rows}
 _CHECKS = {k: c for rows in GROUPS.values() for k, _, c, _ in rows}
-INT_KEYS = ("imgsz", "workers", "threads", "epochs", "batch", "nbs", "nan_abort", "topk", "close_mosaic", "max_det",
-            "patience", "seed", "save_period", "log_interval")
+INT_KEYS = (
+    "imgsz",
+    "workers",
+    "threads",
+    "epochs",
+    "batch",
+    "nbs",
+    "nan_abort",
+    "topk",
+    "close_mosaic",
+    "max_det",
+    "patience",
+    "seed",
+    "save_period",
+    "log_interval",
+)
 # string keys whose values YAML may read as numbers (device=0, name=2) are taken as strings
 STR_KEYS = ("model", "weights", "data", "iou_type", "optimizer", "project", "name", "device")
 # keys a resumed run may change: they do not affect the numbers it computes
@@ -262,8 +296,9 @@ def _relative_to(data: dict[str, Any], folder: Path) -> dict[str, Any]:
     return out
 
 
-def resolve_config(cfg: Mapping[str, Any] | str | os.PathLike | None = None,
-                   overrides: Mapping[str, Any] | Iterable[str] | None = None) -> dict[str, Any]:
+def resolve_config(
+    cfg: Mapping[str, Any] | str | os.PathLike | None = None, overrides: Mapping[str, Any] | Iterable[str] | None = None
+) -> dict[str, Any]:
     """Defaults <- the recipe (a mapping or a YAML path) <- overrides; checked; plain data."""
     if cfg is None:
         base: dict[str, Any] = {}
@@ -300,5 +335,4 @@ def round_imgsz(imgsz: int, stride: int, what: str = "imgsz") -> tuple[int, str 
     rounded = -(-int(imgsz) // stride) * stride
     if rounded == imgsz:
         return int(imgsz), None
-    return rounded, (f"{what} {imgsz} is not a multiple of the model's largest stride {stride}; "
-                     f"using {rounded}")
+    return rounded, (f"{what} {imgsz} is not a multiple of the model's largest stride {stride}; using {rounded}")

@@ -38,8 +38,10 @@ def build_criterion(model: DetectionModel, cfg: Mapping[str, Any]) -> DetectionL
     hyp = {k: cfg[k] for k in LOSS_KEYS if cfg.get(k) is not None}
     unused = sorted(set(hyp) - set(cls.DEFAULTS))
     if unused:
-        raise ValueError(f"loss keys {unused} do not apply to {cls.__name__} (the model's head is "
-                         f"{type(model.head).__name__}); its keys are {sorted(cls.DEFAULTS)}")
+        raise ValueError(
+            f"loss keys {unused} do not apply to {cls.__name__} (the model's head is "
+            f"{type(model.head).__name__}); its keys are {sorted(cls.DEFAULTS)}"
+        )
     if cls is AnchorLoss and cfg.get("v5_gain_scaling", True):
         gains = {k: hyp.get(k, cls.DEFAULTS[k]) for k in ("box", "obj", "cls")}
         hyp.update(v5_scaled_gains(int(model.head.nl), int(model.nc), int(cfg["imgsz"]), **gains))

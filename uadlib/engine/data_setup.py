@@ -72,8 +72,13 @@ def dataset_record(d: Mapping[str, Any], data: str | None) -> dict[str, Any]:
     configs/data/, a path, or None for the synthetic default), the fallback where ``yaml`` is gone;
     ``single_cls``; ``nc`` and ``names``: the classes the model was trained on.
     """
-    return {"yaml": str(d["yaml_file"]), "data": data, "single_cls": bool(d["single_cls"]), "nc": int(d["nc"]),
-            "names": list(d["names"])}
+    return {
+        "yaml": str(d["yaml_file"]),
+        "data": data,
+        "single_cls": bool(d["single_cls"]),
+        "nc": int(d["nc"]),
+        "names": list(d["names"]),
+    }
 
 
 def trained_on(ckpt: Mapping[str, Any]) -> dict[str, Any]:
@@ -88,8 +93,9 @@ def trained_on(ckpt: Mapping[str, Any]) -> dict[str, Any]:
     return {}
 
 
-def eval_dataset(data: str | None = None, single_cls: bool | None = None,
-                 trained: Mapping[str, Any] | None = None) -> dict[str, Any]:
+def eval_dataset(
+    data: str | None = None, single_cls: bool | None = None, trained: Mapping[str, Any] | None = None
+) -> dict[str, Any]:
     """The dataset to evaluate a model on: explicit ``data`` / ``single_cls`` first, else what the
     model was trained on (``trained``: a checkpoint's ``dataset`` record), else the synthetic UAD set
     with every class kept.
@@ -108,14 +114,25 @@ def augmentation(cfg: Mapping[str, Any]) -> dict[str, float]:
     return {k: cfg[k] for k in DEFAULT_AUG}
 
 
-def build_train_loader(d: Mapping[str, Any], cfg: Mapping[str, Any], ctx: DistContext, task: str,
-                       batch_per_rank: int, workers: int) -> tuple[YOLODataset, EpochSampler, DataLoader]:
+def build_train_loader(
+    d: Mapping[str, Any], cfg: Mapping[str, Any], ctx: DistContext, task: str, batch_per_rank: int, workers: int
+) -> tuple[YOLODataset, EpochSampler, DataLoader]:
     """The augmented training set, its epoch-seeded sampler (sharded over ranks) and its loader."""
 
     def make() -> YOLODataset:  # rank 0 first: it writes the label cache the others then read
-        return YOLODataset(d["train"], imgsz=cfg["imgsz"], task=task, augment=True, hyp=augmentation(cfg),
-                           nc=None if d["single_cls"] else d["nc"], single_cls=d["single_cls"],
-                           cache_images=cfg["cache_images"], seed=cfg["seed"], name="train", verbose=ctx.main)
+        return YOLODataset(
+            d["train"],
+            imgsz=cfg["imgsz"],
+            task=task,
+            augment=True,
+            hyp=augmentation(cfg),
+            nc=None if d["single_cls"] else d["nc"],
+            single_cls=d["single_cls"],
+            cache_images=cfg["cache_images"],
+            seed=cfg["seed"],
+            name="train",
+            verbose=ctx.main,
+        )
 
     dataset = main_first(ctx, make)
     seeded = SeededDataset(dataset, seed=cfg["seed"])
@@ -124,16 +141,28 @@ def build_train_loader(d: Mapping[str, Any], cfg: Mapping[str, Any], ctx: DistCo
     return dataset, sampler, loader
 
 
-def build_val_loader(d: Mapping[str, Any], cfg: Mapping[str, Any], task: str, batch: int,
-                     workers: int) -> DataLoader | None:
+def build_val_loader(
+    d: Mapping[str, Any], cfg: Mapping[str, Any], task: str, batch: int, workers: int
+) -> DataLoader | None:
     """Letterboxed, unshuffled validation batches (rank 0); None without a ``val`` split."""
     if not d.get("val"):
-        warnings.warn(f"{d['yaml_file']}: no 'val' split; validation is skipped and best.pt follows the "
-                      "training loss", stacklevel=2)
+        warnings.warn(
+            f"{d['yaml_file']}: no 'val' split; validation is skipped and best.pt follows the training loss",
+            stacklevel=2,
+        )
         return None
-    dataset = YOLODataset(d["val"], imgsz=cfg["imgsz"], task=task, augment=False, rect=False,
-                          nc=None if d["single_cls"] else d["nc"], single_cls=d["single_cls"], seed=cfg["seed"],
-                          name="val", verbose=True)
+    dataset = YOLODataset(
+        d["val"],
+        imgsz=cfg["imgsz"],
+        task=task,
+        augment=False,
+        rect=False,
+        nc=None if d["single_cls"] else d["nc"],
+        single_cls=d["single_cls"],
+        seed=cfg["seed"],
+        name="val",
+        verbose=True,
+    )
     return build_dataloader(dataset, batch, workers=workers, shuffle=False, seed=cfg["seed"])
 
 
@@ -151,8 +180,13 @@ def usable_cores() -> int:
         return os.cpu_count() or 1
 
 
-def thread_count(requested: int | None, world_size: int = 1, cores: int | None = None,
-                 load: float | None = None, current: int | None = None) -> tuple[int, str]:
+def thread_count(
+    requested: int | None,
+    world_size: int = 1,
+    cores: int | None = None,
+    load: float | None = None,
+    current: int | None = None,
+) -> tuple[int, str]:
     """Intra-op threads for a training process and why: ``(n, reason)``.
 
     ``requested`` (the ``threads`` key) wins; automatic (None): this rank's share of the usable

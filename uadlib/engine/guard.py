@@ -53,8 +53,11 @@ class NonFiniteGuard:
                 "Try a lower lr0, a longer warm-up, amp=false, or check the labels."
             )
         if self.warnings and (self.skipped <= self.warn_first or self.skipped % self.warn_every == 0):
-            warnings.warn(f"{what} at {where}: optimizer step skipped "
-                          f"({self.skipped} skipped so far)", RuntimeWarning, stacklevel=3)
+            warnings.warn(
+                f"{what} at {where}: optimizer step skipped ({self.skipped} skipped so far)",
+                RuntimeWarning,
+                stacklevel=3,
+            )
 
     @property
     def reference(self) -> float | None:
@@ -77,15 +80,22 @@ class NonFiniteGuard:
             return False
         self.diverged_warned = True
         if self.warnings:
-            warnings.warn(f"epoch {epoch + 1}: the training loss is diverging: {recent:.4g} against {ref:.4g} early "
-                          f"in the run ({recent / ref:.3g}x, more than {DIVERGENCE_FACTOR:g}x); the weights are still "
-                          "finite but are unlikely to recover. Try a lower lr0 or a longer warm-up.",
-                          RuntimeWarning, stacklevel=2)
+            warnings.warn(
+                f"epoch {epoch + 1}: the training loss is diverging: {recent:.4g} against {ref:.4g} early "
+                f"in the run ({recent / ref:.3g}x, more than {DIVERGENCE_FACTOR:g}x); the weights are still "
+                "finite but are unlikely to recover. Try a lower lr0 or a longer warm-up.",
+                RuntimeWarning,
+                stacklevel=2,
+            )
         return True
 
     def state_dict(self) -> dict:
-        return {"skipped": self.skipped, "consecutive": self.consecutive, "early": list(self.early),
-                "diverged_warned": self.diverged_warned}
+        return {
+            "skipped": self.skipped,
+            "consecutive": self.consecutive,
+            "early": list(self.early),
+            "diverged_warned": self.diverged_warned,
+        }
 
     def load_state_dict(self, state: dict) -> None:
         self.skipped, self.consecutive = int(state.get("skipped", 0)), int(state.get("consecutive", 0))
@@ -110,10 +120,16 @@ class StepSnapshot:
         self.valid = False
 
     @torch.no_grad()
-    def take(self, tensors: Sequence[torch.Tensor], params: Sequence[torch.Tensor],
-             optimizer: torch.optim.Optimizer, **extra: object) -> None:
-        if len(self.tensors) != len(tensors) or any(b.shape != t.shape or b.dtype != t.dtype
-                                                     for b, t in zip(self.tensors, tensors)):
+    def take(
+        self,
+        tensors: Sequence[torch.Tensor],
+        params: Sequence[torch.Tensor],
+        optimizer: torch.optim.Optimizer,
+        **extra: object,
+    ) -> None:
+        if len(self.tensors) != len(tensors) or any(
+            b.shape != t.shape or b.dtype != t.dtype for b, t in zip(self.tensors, tensors)
+        ):
             self.tensors = [t.detach().clone() for t in tensors]
         else:
             for b, t in zip(self.tensors, tensors):
@@ -139,8 +155,9 @@ class StepSnapshot:
         self.state, self.extra, self.valid = state, dict(extra), True
 
     @torch.no_grad()
-    def restore(self, tensors: Sequence[torch.Tensor], params: Sequence[torch.Tensor],
-                optimizer: torch.optim.Optimizer) -> dict[str, object]:
+    def restore(
+        self, tensors: Sequence[torch.Tensor], params: Sequence[torch.Tensor], optimizer: torch.optim.Optimizer
+    ) -> dict[str, object]:
         """Copy the snapshot back (in place); returns its ``extra`` values."""
         if not self.valid:
             raise RuntimeError("StepSnapshot.restore: no snapshot taken")

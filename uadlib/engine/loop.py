@@ -160,8 +160,7 @@ class EpochLoop:
     def _bar(self, epoch: int, nb: int) -> tqdm | None:
         if not (self.p.ctx.main and self.s.progress):
             return None
-        return tqdm(self.p.loader, total=nb, desc=f"epoch {epoch + 1}/{self.s.epochs}", dynamic_ncols=True,
-                    leave=False)
+        return tqdm(self.p.loader, total=nb, desc=f"epoch {epoch + 1}/{self.s.epochs}", dynamic_ncols=True, leave=False)
 
     def _forward_backward(self, batch: dict, sync: bool) -> tuple[torch.Tensor, torch.Tensor]:
         p = self.p
@@ -184,8 +183,10 @@ class EpochLoop:
         """DDP's context that skips the gradient all-reduce (accumulation steps between optimizer steps)."""
         model = self.p.train_model
         if not isinstance(model, nn.parallel.DistributedDataParallel):
-            raise TypeError(f"a distributed run needs the DistributedDataParallel wrapper as train_model, got "
-                            f"{type(model).__name__}")
+            raise TypeError(
+                f"a distributed run needs the DistributedDataParallel wrapper as train_model, got "
+                f"{type(model).__name__}"
+            )
         return model.no_sync()
 
     def _scaler(self) -> torch.amp.GradScaler | None:
@@ -237,8 +238,9 @@ class EpochLoop:
                 scaler.update()
             undo_previous = self.stepped and self.previous.valid
             self._undo(self.previous if undo_previous else self.snapshot)
-            p.guard.bad(epoch, i, what="non-finite loss or gradient" + (" (the step before it undone)"
-                                                                         if undo_previous else ""))
+            p.guard.bad(
+                epoch, i, what="non-finite loss or gradient" + (" (the step before it undone)" if undo_previous else "")
+            )
             return
         p.guard.good()
         if scaler is not None:

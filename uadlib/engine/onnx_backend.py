@@ -37,10 +37,17 @@ class OnnxDetector:
     def __call__(self, images: torch.Tensor) -> torch.Tensor:
         return torch.from_numpy(self.runtime.forward(images.detach().float().cpu().numpy()))
 
-    def postprocess(self, out: torch.Tensor, conf_thres: float, iou_thres: float, max_det: int,
-                    multi_label: bool, agnostic: bool) -> list[torch.Tensor]:
+    def postprocess(
+        self, out: torch.Tensor, conf_thres: float, iou_thres: float, max_det: int, multi_label: bool, agnostic: bool
+    ) -> list[torch.Tensor]:
         """The runtime's numpy NMS on the canonical output; one (n, 6) or (n, 7) tensor per image."""
         nms = non_max_suppression_obb if self.task == "obb" else non_max_suppression
-        dets = nms(out.float().numpy(), conf_thres=conf_thres, iou_thres=iou_thres, max_det=max_det,
-                   multi_label=multi_label, agnostic=agnostic)
+        dets = nms(
+            out.float().numpy(),
+            conf_thres=conf_thres,
+            iou_thres=iou_thres,
+            max_det=max_det,
+            multi_label=multi_label,
+            agnostic=agnostic,
+        )
         return [torch.from_numpy(d) for d in dets]

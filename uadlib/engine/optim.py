@@ -41,17 +41,20 @@ def param_groups(model: nn.Module) -> tuple[list[nn.Parameter], list[nn.Paramete
     return decay, norm, bias
 
 
-def build_optimizer(model: nn.Module, name: str = "SGD", lr: float = 0.01, momentum: float = 0.937,
-                    weight_decay: float = 5e-4) -> torch.optim.Optimizer:
+def build_optimizer(
+    model: nn.Module, name: str = "SGD", lr: float = 0.01, momentum: float = 0.937, weight_decay: float = 5e-4
+) -> torch.optim.Optimizer:
     """SGD (Nesterov), Adam or AdamW over the three groups of :func:`param_groups`.
 
     ``weight_decay`` applies to group 0 only. Adam's ``beta1`` is ``momentum``. AdamW gets its
     decay through the group setting too (decoupled, as AdamW defines it).
     """
     decay, norm, bias = param_groups(model)
-    groups = [{"params": decay, "weight_decay": weight_decay},
-              {"params": norm, "weight_decay": 0.0},
-              {"params": bias, "weight_decay": 0.0}]
+    groups = [
+        {"params": decay, "weight_decay": weight_decay},
+        {"params": norm, "weight_decay": 0.0},
+        {"params": bias, "weight_decay": 0.0},
+    ]
     opt: torch.optim.Optimizer
     if name == "SGD":
         opt = torch.optim.SGD(groups, lr=lr, momentum=momentum, nesterov=True)
@@ -86,8 +89,15 @@ def set_epoch_lr(optimizer: torch.optim.Optimizer, factor: float) -> None:
         g["lr"] = g["initial_lr"] * factor
 
 
-def apply_warmup(optimizer: torch.optim.Optimizer, ni: int, nw: int, factor: float, warmup_bias_lr: float,
-                 warmup_momentum: float, momentum: float) -> None:
+def apply_warmup(
+    optimizer: torch.optim.Optimizer,
+    ni: int,
+    nw: int,
+    factor: float,
+    warmup_bias_lr: float,
+    warmup_momentum: float,
+    momentum: float,
+) -> None:
     """Iteration ``ni`` of ``nw`` warm-up iterations: ramp learning rates and momentum linearly.
 
     Weights start at learning rate 0, biases at ``warmup_bias_lr``; all end at the epoch's

@@ -34,8 +34,9 @@ def _classes(n: int) -> str:
     return f"{n} class" if n == 1 else f"{n} classes"
 
 
-def check_class_count(model_nc: int, data_nc: int, single_cls: bool = False, model_label: str = "the model",
-                      data_label: str = "the data") -> None:
+def check_class_count(
+    model_nc: int, data_nc: int, single_cls: bool = False, model_label: str = "the model", data_label: str = "the data"
+) -> None:
     """Raise :class:`ClassCountMismatch` unless the data's classes are the model's.
 
     A single-class evaluation fits any model: its predictions count as one class, like the data's
@@ -101,11 +102,24 @@ class _Timer:
 def _coco_records(det: torch.Tensor, image_id, rotated: bool) -> list[dict]:
     rows = det.tolist()
     if rotated:
-        return [{"image_id": image_id, "category_id": int(r[6]), "rbox": [round(v, 3) for v in r[:5]],
-                 "score": round(r[5], 5)} for r in rows]
-    return [{"image_id": image_id, "category_id": int(r[5]),
-             "bbox": [round(r[0], 3), round(r[1], 3), round(r[2] - r[0], 3), round(r[3] - r[1], 3)],
-             "score": round(r[4], 5)} for r in rows]
+        return [
+            {
+                "image_id": image_id,
+                "category_id": int(r[6]),
+                "rbox": [round(v, 3) for v in r[:5]],
+                "score": round(r[5], 5),
+            }
+            for r in rows
+        ]
+    return [
+        {
+            "image_id": image_id,
+            "category_id": int(r[5]),
+            "bbox": [round(r[0], 3), round(r[1], 3), round(r[2] - r[0], 3), round(r[3] - r[1], 3)],
+            "score": round(r[4], 5),
+        }
+        for r in rows
+    ]
 
 
 @torch.no_grad()
@@ -173,8 +187,9 @@ def validate(
             t = timer.add("inference", t)
             # an exported model brings the deployment side's NMS, so uad-val X.onnx measures what a vehicle runs
             suppress = getattr(model, "postprocess", None) or nms
-            dets = suppress(out.float(), conf_thres=conf, iou_thres=iou, max_det=max_det, multi_label=True,
-                            agnostic=single_cls)
+            dets = suppress(
+                out.float(), conf_thres=conf, iou_thres=iou, max_det=max_det, multi_label=True, agnostic=single_cls
+            )
             _sync(device)
             timer.add("nms", t)
             h, w = img.shape[2:]
@@ -204,8 +219,10 @@ def validate(
     if verbose:
         sp = results["speed"]
         print(results["table"])
-        print(f"Speed: {sp['preprocess']:.1f} ms pre-process, {sp['inference']:.1f} ms inference, "
-              f"{sp['nms']:.1f} ms NMS per image")
+        print(
+            f"Speed: {sp['preprocess']:.1f} ms pre-process, {sp['inference']:.1f} ms inference, "
+            f"{sp['nms']:.1f} ms NMS per image"
+        )
     if save_dir is not None:
         save_dir = Path(save_dir)
         save_dir.mkdir(parents=True, exist_ok=True)

@@ -12,6 +12,15 @@ from uadlib.export.onnx import detector_metadata, export_onnx, read_metadata, ve
 from uadlib.export.verify import VerificationError
 
 __all__ = [
-    "ExportError", "ExportReport", "VerificationError", "detector_metadata", "export_detector",
-    "export_detector_report", "export_onnx", "load_detector", "read_metadata", "verify_detector", "verify_onnx",
+    "ExportError",
+    "ExportReport",
+    "VerificationError",
+    "detector_metadata",
+    "export_detector",
+    "export_detector_report",
+    "export_onnx",
+    "load_detector",
+    "read_metadata",
+    "verify_detector",
+    "verify_onnx",
 ]

@@ -68,8 +68,9 @@ def load_detector(source, nc: int | None = None) -> tuple[DetectionModel, str]:
     if isinstance(source, DetectionModel):
         return source, "model"
     if not isinstance(source, (str, os.PathLike)):
-        raise ExportError(f"expected a DetectionModel, a checkpoint path or a model config, "
-                          f"got {type(source).__name__}")
+        raise ExportError(
+            f"expected a DetectionModel, a checkpoint path or a model config, got {type(source).__name__}"
+        )
     text = str(source)
     try:
         if text.endswith((".yaml", ".yml")):
@@ -103,8 +104,10 @@ def check_imgsz(imgsz, stride: int) -> tuple[tuple[int, int], str | None]:
     rounded = tuple(int(-(-int(v) // stride) * stride) for v in size)
     note = None
     if rounded != tuple(int(v) for v in size):
-        note = (f"imgsz {size[0]}x{size[1]} is not a multiple of the model's max stride {stride}; "
-                f"using {rounded[0]}x{rounded[1]}")
+        note = (
+            f"imgsz {size[0]}x{size[1]} is not a multiple of the model's max stride {stride}; "
+            f"using {rounded[0]}x{rounded[1]}"
+        )
     return rounded, note  # type: ignore[return-value]
 
 
@@ -123,8 +126,10 @@ def choose_opset(model: nn.Module, opset: int | None, deform_op: str | None) -> 
         return opset, None
     op = deform_op or ("DeformConv" if opset >= ONNX_OPS["DeformConv"] else "GridSample")
     if opset < ONNX_OPS[op]:
-        raise ExportError(f"opset {opset} is too low for this model: its deformable convs export as {op}, "
-                          f"which needs opset >= {ONNX_OPS[op]}")
+        raise ExportError(
+            f"opset {opset} is too low for this model: its deformable convs export as {op}, "
+            f"which needs opset >= {ONNX_OPS[op]}"
+        )
     return opset, op
 
 
@@ -144,10 +149,21 @@ def _probe(batch: int, imgsz: tuple[int, int]) -> torch.Tensor:
     return torch.rand(batch, 3, *imgsz, generator=gen)
 
 
-def export_detector(model_or_weights, path: str | os.PathLike | None = None, imgsz=640, opset: int | None = None,
-                    dynamic: bool = False, half: bool = False, batch: int = 1, int8: bool = False,
-                    calib: str | os.PathLike | None = None, calib_images: int = 64, nc: int | None = None,
-                    deform_op: str | None = None, tolerance: float | None = None) -> Path:
+def export_detector(
+    model_or_weights,
+    path: str | os.PathLike | None = None,
+    imgsz=640,
+    opset: int | None = None,
+    dynamic: bool = False,
+    half: bool = False,
+    batch: int = 1,
+    int8: bool = False,
+    calib: str | os.PathLike | None = None,
+    calib_images: int = 64,
+    nc: int | None = None,
+    deform_op: str | None = None,
+    tolerance: float | None = None,
+) -> Path:
     """Export a detector to ONNX, check it and verify it in onnxruntime; return the file's path.
 
     Args:
@@ -168,13 +184,26 @@ def export_detector(model_or_weights, path: str | os.PathLike | None = None, img
         ExportError: a request that cannot be met (named in the message).
         VerificationError: the written file does not reproduce PyTorch within the bound.
     """
-    return export_detector_report(model_or_weights, path, imgsz, opset, dynamic, half, batch, int8, calib,
-                                  calib_images, nc, deform_op, tolerance).path
+    return export_detector_report(
+        model_or_weights, path, imgsz, opset, dynamic, half, batch, int8, calib, calib_images, nc, deform_op, tolerance
+    ).path
 
 
-def export_detector_report(model_or_weights, path=None, imgsz=640, opset=None, dynamic=False, half=False, batch=1,
-                           int8=False, calib=None, calib_images=64, nc=None, deform_op=None,
-                           tolerance=None) -> ExportReport:
+def export_detector_report(
+    model_or_weights,
+    path=None,
+    imgsz=640,
+    opset=None,
+    dynamic=False,
+    half=False,
+    batch=1,
+    int8=False,
+    calib=None,
+    calib_images=64,
+    nc=None,
+    deform_op=None,
+    tolerance=None,
+) -> ExportReport:
     """:func:`export_detector` returning an :class:`ExportReport` (used by ``uad-export``)."""
     if half and int8:
         raise ExportError("choose one of half (fp16) and int8")
@@ -200,13 +229,30 @@ def export_detector_report(model_or_weights, path=None, imgsz=640, opset=None, d
     probe = _probe(max(batch, 2) if dynamic else batch, size)  # a dynamic file is checked at batch 2
     with torch.no_grad():
         reference = model(probe).numpy()
-    meta = detector_metadata(model, size, precision=precision, batch=None if dynamic else batch, dynamic=bool(dynamic),
-                             opset=opset, deform_op=op, source=Path(label).name,
-                             input={"name": "images", "dtype": "float32", "layout": "NCHW", "channels": "RGB",
-                                    "range": [0.0, 1.0], "letterbox": {"pad_value": 114, "center": True}},
-                             output={"name": "output", "layout": "(B, 4 + nc [+ 1], A)",
-                                     "boxes": "xywh input pixels" if model.task == "detect" else "xywhr",
-                                     "scores": "class probability"})
+    meta = detector_metadata(
+        model,
+        size,
+        precision=precision,
+        batch=None if dynamic else batch,
+        dynamic=bool(dynamic),
+        opset=opset,
+        deform_op=op,
+        source=Path(label).name,
+        input={
+            "name": "images",
+            "dtype": "float32",
+            "layout": "NCHW",
+            "channels": "RGB",
+            "range": [0.0, 1.0],
+            "letterbox": {"pad_value": 114, "center": True},
+        },
+        output={
+            "name": "output",
+            "layout": "(B, 4 + nc [+ 1], A)",
+            "boxes": "xywh input pixels" if model.task == "detect" else "xywhr",
+            "scores": "class probability",
+        },
+    )
     trained = _trained_on(model_or_weights)
     if trained:  # uad-val X.onnx evaluates on what the checkpoint was trained on, as uad-val X.pt does
         meta["dataset"] = trained
@@ -214,8 +260,9 @@ def export_detector_report(model_or_weights, path=None, imgsz=640, opset=None, d
     export_friendly(friendly)
     graph = HalfDetector(copy.deepcopy(friendly)) if half else friendly
     if int8:
-        verification = _export_int8(model, friendly, probe, out, opset, op, dynamic, batch, meta, reference,
-                                    calib_set, tolerance)
+        verification = _export_int8(
+            model, friendly, probe, out, opset, op, dynamic, batch, meta, reference, calib_set, tolerance
+        )
     else:
         _trace(graph, probe, out, opset, op, dynamic, meta)
         verification = compare(out, reference, probe.numpy(), model.nc, precision, tolerance)
@@ -260,8 +307,9 @@ def _calibration(calib, size: tuple[int, int], n: int) -> np.ndarray:
         raise ExportError(f"calibration data: {e}") from None
 
 
-def _trace(graph: nn.Module, probe: torch.Tensor, out: Path, opset: int, op: str | None, dynamic: bool,
-           meta: dict) -> None:
+def _trace(
+    graph: nn.Module, probe: torch.Tensor, out: Path, opset: int, op: str | None, dynamic: bool, meta: dict
+) -> None:
     """torch.onnx (TorchScript exporter) -> ``out``, then the checker; errors name the problem."""
     import onnx
 
@@ -280,8 +328,7 @@ def _trace(graph: nn.Module, probe: torch.Tensor, out: Path, opset: int, op: str
         raise VerificationError(f"{out}: non-standard operator domains {sorted(unknown)}")
 
 
-def _export_int8(model, friendly, probe, out, opset, op, dynamic, batch, meta, reference, calib_set,
-                 tolerance) -> dict:
+def _export_int8(model, friendly, probe, out, opset, op, dynamic, batch, meta, reference, calib_set, tolerance) -> dict:
     """fp32 export (of ``friendly``) + verification in a temporary folder, then QDQ quantization
     into ``out`` and its check against ``model`` on the calibration images."""
     from uadlib.export.quantize import quantize_int8
@@ -296,12 +343,16 @@ def _export_int8(model, friendly, probe, out, opset, op, dynamic, batch, meta, r
     _write_metadata(out, meta)
     images = calib_set[: max(1, min(len(calib_set), 8) // batch) * batch]
     with torch.no_grad():
-        want = torch.cat([model(torch.from_numpy(images[i:i + batch])) for i in range(0, len(images), batch)]).numpy()
+        want = torch.cat([model(torch.from_numpy(images[i : i + batch])) for i in range(0, len(images), batch)]).numpy()
     record = compare(out, want, images, model.nc, "int8")
     record["fp32_before_quantization"] = fp32_check
-    record["calibration"] = {"images": int(len(calib_set)), "method": method,
-                             "format": "QDQ", "weights": "int8 per-channel symmetric",
-                             "activations": "uint8 per-tensor"}
+    record["calibration"] = {
+        "images": int(len(calib_set)),
+        "method": method,
+        "format": "QDQ",
+        "weights": "int8 per-channel symmetric",
+        "activations": "uint8 per-tensor",
+    }
     return record
 
 
@@ -321,5 +372,13 @@ def _write_metadata(path: Path, entries: dict) -> None:
     onnx.save(proto, str(path))
 
 
-__all__ = ["ExportError", "ExportReport", "PRECISIONS", "VerificationError", "export_detector",
-           "export_detector_report", "load_detector", "verify_detector"]
+__all__ = [
+    "ExportError",
+    "ExportReport",
+    "PRECISIONS",
+    "VerificationError",
+    "export_detector",
+    "export_detector_report",
+    "load_detector",
+    "verify_detector",
+]

@@ -24,8 +24,14 @@ def _flatten(out) -> list[torch.Tensor]:
     return [t for o in out for t in _flatten(o)]
 
 
-def export_onnx(model: nn.Module, example: torch.Tensor, path: str | os.PathLike, opset: int = DEFAULT_OPSET,
-                dynamic_batch: bool = False, metadata: dict | None = None) -> Path:
+def export_onnx(
+    model: nn.Module,
+    example: torch.Tensor,
+    path: str | os.PathLike,
+    opset: int = DEFAULT_OPSET,
+    dynamic_batch: bool = False,
+    metadata: dict | None = None,
+) -> Path:
     """Write ``model`` (traced on ``example``) to ``path`` using standard ONNX operators only.
 
     ``metadata`` (plain data) is stored as JSON strings in the file's ``metadata_props``; detectors
@@ -39,8 +45,16 @@ def export_onnx(model: nn.Module, example: torch.Tensor, path: str | os.PathLike
     dynamic_axes = {"images": {0: "batch"}, **{n: {0: "batch"} for n in output_names}} if dynamic_batch else None
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the exporter's deprecation and tracer notices
-        torch.onnx.export(model, (example,), str(path), dynamo=False, opset_version=opset,
-                          input_names=["images"], output_names=output_names, dynamic_axes=dynamic_axes)
+        torch.onnx.export(
+            model,
+            (example,),
+            str(path),
+            dynamo=False,
+            opset_version=opset,
+            input_names=["images"],
+            output_names=output_names,
+            dynamic_axes=dynamic_axes,
+        )
     if metadata:
         import onnx
 
@@ -59,8 +73,15 @@ def detector_metadata(model: DetectionModel, imgsz: int | tuple[int, int], **ext
     ``batch``, ``dynamic``, ``opset``, the input/output description and its verification record.
     """
     h, w = (imgsz, imgsz) if isinstance(imgsz, int) else imgsz
-    return {"names": list(model.names), "nc": int(model.nc), "task": model.task, "imgsz": [int(h), int(w)],
-            "stride": [float(s) for s in model.stride], "format": "uadlib-detector-1", **extra}
+    return {
+        "names": list(model.names),
+        "nc": int(model.nc),
+        "task": model.task,
+        "imgsz": [int(h), int(w)],
+        "stride": [float(s) for s in model.stride],
+        "format": "uadlib-detector-1",
+        **extra,
+    }
 
 
 def read_metadata(path: str | os.PathLike) -> dict:

@@ -115,7 +115,7 @@ class ImageReader:
     def _batches(self) -> Iterator[dict[str, np.ndarray]]:
         usable = len(self.images) - len(self.images) % self.batch
         for i in range(0, usable, self.batch):
-            yield {self.input_name: self.images[i:i + self.batch]}
+            yield {self.input_name: self.images[i : i + self.batch]}
 
     def get_next(self) -> dict[str, np.ndarray] | None:
         return next(self._it, None)
@@ -208,8 +208,9 @@ def nodes_to_keep_float(onnx_path: str | os.PathLike, model: nn.Module, example:
     must |= {n.name for n in graph.node if outputs & set(n.output)}  # the decode's last node
     missing = must - set(keep)
     if missing:
-        raise RuntimeError(f"int8: could not locate the nodes to keep in float (exporter naming changed?): "
-                           f"{sorted(missing)[:3]}")
+        raise RuntimeError(
+            f"int8: could not locate the nodes to keep in float (exporter naming changed?): {sorted(missing)[:3]}"
+        )
     return keep
 
 
@@ -238,8 +239,14 @@ def unshare_initializers(src: str | os.PathLike, dst: str | os.PathLike) -> None
     onnx.save(proto, str(dst))
 
 
-def quantize_int8(fp32_path: str | os.PathLike, out_path: str | os.PathLike, images: np.ndarray, batch: int,
-                  model: nn.Module, example: torch.Tensor) -> str:
+def quantize_int8(
+    fp32_path: str | os.PathLike,
+    out_path: str | os.PathLike,
+    images: np.ndarray,
+    batch: int,
+    model: nn.Module,
+    example: torch.Tensor,
+) -> str:
     """Static QDQ quantization of ``fp32_path`` (the export of ``model`` traced on ``example``),
     calibrated on ``images`` (see the module docstring); returns the calibration method used.
 
@@ -260,17 +267,33 @@ def quantize_int8(fp32_path: str | os.PathLike, out_path: str | os.PathLike, ima
         import onnx
 
         input_name = onnx.load(str(pre), load_external_data=False).graph.input[0].name
-        options = dict(quant_format=QuantFormat.QDQ, per_channel=True, weight_type=QuantType.QInt8,
-                       activation_type=QuantType.QUInt8, nodes_to_exclude=keep_float)
+        options = dict(
+            quant_format=QuantFormat.QDQ,
+            per_channel=True,
+            weight_type=QuantType.QInt8,
+            activation_type=QuantType.QUInt8,
+            nodes_to_exclude=keep_float,
+        )
         extra = {"WeightSymmetric": True, "ActivationSymmetric": False}
         try:
-            quantize_static(str(pre), str(out_path), ImageReader(input_name, images, batch),
-                            calibrate_method=CalibrationMethod.Percentile,
-                            extra_options={**extra, "CalibPercentile": CALIB_PERCENTILE}, **options)
+            quantize_static(
+                str(pre),
+                str(out_path),
+                ImageReader(input_name, images, batch),
+                calibrate_method=CalibrationMethod.Percentile,
+                extra_options={**extra, "CalibPercentile": CALIB_PERCENTILE},
+                **options,
+            )
             return f"Percentile {CALIB_PERCENTILE}"
         except ValueError as e:
             if "bins" not in str(e):
                 raise
-        quantize_static(str(pre), str(out_path), ImageReader(input_name, images, batch),
-                        calibrate_method=CalibrationMethod.MinMax, extra_options=extra, **options)
+        quantize_static(
+            str(pre),
+            str(out_path),
+            ImageReader(input_name, images, batch),
+            calibrate_method=CalibrationMethod.MinMax,
+            extra_options=extra,
+            **options,
+        )
         return "MinMax (a tensor too constant to histogram)"

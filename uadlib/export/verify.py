@@ -95,12 +95,18 @@ def run_onnx(session, images: np.ndarray) -> np.ndarray:
         return session.run(None, {inp.name: images})[0]
     if images.shape[0] % fixed:
         raise VerificationError(f"the file takes batches of {fixed}, got {images.shape[0]} images")
-    parts = [session.run(None, {inp.name: images[i:i + fixed]})[0] for i in range(0, images.shape[0], fixed)]
+    parts = [session.run(None, {inp.name: images[i : i + fixed]})[0] for i in range(0, images.shape[0], fixed)]
     return np.concatenate(parts, 0)
 
 
-def compare(path: str | os.PathLike, reference: np.ndarray, images: np.ndarray, nc: int, precision: str = "fp32",
-            tolerance: float | None = None) -> dict:
+def compare(
+    path: str | os.PathLike,
+    reference: np.ndarray,
+    images: np.ndarray,
+    nc: int,
+    precision: str = "fp32",
+    tolerance: float | None = None,
+) -> dict:
     """Run ``path`` on ``images`` and compare with ``reference`` (the PyTorch fp32 output).
 
     Returns the verification record (plain data): per-group relative error and correlation, the
@@ -112,22 +118,29 @@ def compare(path: str | os.PathLike, reference: np.ndarray, images: np.ndarray, 
     rel = relative_errors(got, reference, nc)
     corr = correlations(got, reference, nc)
     finite = bool(np.isfinite(got).all())
-    record = {"precision": precision, "images": int(images.shape[0]),
-              "max_abs_diff": float(np.abs(got - reference).max()) if finite else float("inf"),
-              "relative_error": rel, "correlation": corr}
+    record = {
+        "precision": precision,
+        "images": int(images.shape[0]),
+        "max_abs_diff": float(np.abs(got - reference).max()) if finite else float("inf"),
+        "relative_error": rel,
+        "correlation": corr,
+    }
     if precision == "int8":
         record["min_correlation"] = INT8_MIN_CORRELATION
         bad = {k: v for k, v in corr.items() if not v >= INT8_MIN_CORRELATION}
         if bad or not finite:
-            raise VerificationError(f"{path}: int8 output correlates poorly with fp32 "
-                                    f"({_fmt(corr)}; need >= {INT8_MIN_CORRELATION} each)")
+            raise VerificationError(
+                f"{path}: int8 output correlates poorly with fp32 ({_fmt(corr)}; need >= {INT8_MIN_CORRELATION} each)"
+            )
         return record
     bound = TOLERANCE[precision] if tolerance is None else float(tolerance)
     record["tolerance"] = bound
     bad = {k: v for k, v in rel.items() if not v <= bound}
     if bad or not finite:
-        raise VerificationError(f"{path}: {precision} ONNX output differs from PyTorch: relative error "
-                                f"{_fmt(rel)} (bound {bound:g}; max |diff| {record['max_abs_diff']:.3g})")
+        raise VerificationError(
+            f"{path}: {precision} ONNX output differs from PyTorch: relative error "
+            f"{_fmt(rel)} (bound {bound:g}; max |diff| {record['max_abs_diff']:.3g})"
+        )
     return record
 
 

@@ -74,14 +74,27 @@ class LandingConfig:
     measurement_floor_m: float = 0.005  # added in quadrature: navigation and attitude errors
 
     def __post_init__(self) -> None:
-        positive = ("dt", "mass", "approach_height_m", "switch_height_m", "commit_height_m", "descent_rate",
-                    "final_descent_rate", "climb_rate", "align_radius_m", "loss_timeout_s", "max_gap_m")
+        positive = (
+            "dt",
+            "mass",
+            "approach_height_m",
+            "switch_height_m",
+            "commit_height_m",
+            "descent_rate",
+            "final_descent_rate",
+            "climb_rate",
+            "align_radius_m",
+            "loss_timeout_s",
+            "max_gap_m",
+        )
         bad = [name for name in positive if not getattr(self, name) > 0]
         if bad:
             raise ValueError(f"LandingConfig: {', '.join(bad)} must be positive")
         if not self.commit_height_m < self.approach_height_m:
-            raise ValueError(f"LandingConfig: commit_height_m ({self.commit_height_m}) must be below "
-                             f"approach_height_m ({self.approach_height_m})")
+            raise ValueError(
+                f"LandingConfig: commit_height_m ({self.commit_height_m}) must be below "
+                f"approach_height_m ({self.approach_height_m})"
+            )
         if self.target_model not in ("cv", "ca"):
             raise ValueError(f"LandingConfig: target_model must be 'cv' or 'ca', got {self.target_model!r}")
 
@@ -101,8 +114,16 @@ class LandingController:
         self.config = c
         p0 = np.asarray(initial_position, float).reshape(3)
         v0 = np.zeros(3) if initial_velocity is None else np.asarray(initial_velocity, float).reshape(3)
-        self.drone_kf = KinematicKalmanFilter(c.dt, 3, "cv", c.drone_process_noise, c.nav_noise_std,
-                                              x0=np.concatenate([p0, v0]), initial_std=0.1, input_acceleration=True)
+        self.drone_kf = KinematicKalmanFilter(
+            c.dt,
+            3,
+            "cv",
+            c.drone_process_noise,
+            c.nav_noise_std,
+            x0=np.concatenate([p0, v0]),
+            initial_std=0.1,
+            input_acceleration=True,
+        )
         self.target_kf: KinematicKalmanFilter | None = None
         self.reference = ReferenceModel(c.k_m1, c.k_m2, n_axes=3, mass=c.mass, state=np.stack([p0, v0], 1))
         self.smc = SlidingModeController(self.reference, c.surface, c.switching_gain, c.boundary_layer, c.mass)
@@ -184,7 +205,11 @@ class LandingController:
         sigma = np.hypot(c.pixel_noise_px[source == "small"] * metres_per_px, c.measurement_floor_m)
         if self.target_kf is None:
             self.target_kf = KinematicKalmanFilter(
-                c.dt, 2, c.target_model, c.target_process_noise, sigma,
+                c.dt,
+                2,
+                c.target_model,
+                c.target_process_noise,
+                sigma,
                 # Prior: the target moves with the vehicle (the approach starts from following it).
                 x0=np.concatenate([z, self.drone_kf.velocity[:2], np.zeros(2 if c.target_model == "ca" else 0)]),
                 initial_std=np.concatenate([np.full(2, sigma), np.full(2 * (1 + (c.target_model == "ca")), 1.0)]),
@@ -218,8 +243,9 @@ class LandingController:
         elif self.phase == LandingPhase.REACQUIRE and not lost:
             self.phase = LandingPhase.TRACK
         elif self.phase == LandingPhase.TRACK:
-            self.aligned_since = (self.aligned_since if self.aligned_since is not None else t) \
-                if err < c.align_radius_m else None
+            self.aligned_since = (
+                (self.aligned_since if self.aligned_since is not None else t) if err < c.align_radius_m else None
+            )
             if self.aligned_since is not None and t - self.aligned_since >= c.align_time_s:
                 self.phase = LandingPhase.DESCEND
         elif self.phase == LandingPhase.DESCEND and self.height_setpoint <= c.commit_height_m:
@@ -263,7 +289,12 @@ class LandingController:
         return self.reference.limit_command(r, c.max_reference_acceleration)
 
     def step(
-        self, t: float, nav_position: np.ndarray, roll: float, pitch: float, range_m: float,
+        self,
+        t: float,
+        nav_position: np.ndarray,
+        roll: float,
+        pitch: float,
+        range_m: float,
         detections: dict | None = None,
     ) -> np.ndarray:
         """One control period. ``detections`` (camera frames only) maps "large"/"small" to a box

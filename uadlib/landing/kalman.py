@@ -105,8 +105,10 @@ class KinematicKalmanFilter(LinearKalmanFilter):
     ) -> None:
         orders = {"cv": 2, "ca": 3}
         if dt <= 0 or n_axes < 1 or model not in orders:
-            raise ValueError(f"KinematicKalmanFilter: need dt > 0, n_axes >= 1, model in {list(orders)}; got "
-                             f"{dt}, {n_axes}, {model!r}")
+            raise ValueError(
+                f"KinematicKalmanFilter: need dt > 0, n_axes >= 1, model in {list(orders)}; got "
+                f"{dt}, {n_axes}, {model!r}"
+            )
         order = orders[model]
         if input_acceleration and order != 2:
             raise ValueError("KinematicKalmanFilter: input_acceleration needs the constant-velocity model")

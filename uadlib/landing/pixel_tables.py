@@ -49,8 +49,11 @@ def fixed_attitude_table(
     heights = compensate_range(slant + rng.normal(0.0, range_noise_m, (frames, 1)), roll, pitch)
     err = np.abs(pixel_to_ground_offset(noisy, heights, roll, pitch, camera) - truth[None])
     return [
-        {"parameter": "X distance (m)", "true_value": f"[{xs.min():.1f}, {xs.max():.1f}]",
-         "max_error_m": float(err[..., 0].max())},
+        {
+            "parameter": "X distance (m)",
+            "true_value": f"[{xs.min():.1f}, {xs.max():.1f}]",
+            "max_error_m": float(err[..., 0].max()),
+        },
         {"parameter": "Y distance (m)", "true_value": f"{y_offset_m:.1f}", "max_error_m": float(err[..., 1].max())},
     ]
 

@@ -47,8 +47,9 @@ class TaskAlignedAssigner:
 
     box_dim = 4
 
-    def __init__(self, nc: int, topk: int = 10, alpha: float = 0.5, beta: float = 6.0,
-                 iou_kind: str = "ciou", eps: float = 1e-9):
+    def __init__(
+        self, nc: int, topk: int = 10, alpha: float = 0.5, beta: float = 6.0, iou_kind: str = "ciou", eps: float = 1e-9
+    ):
         if topk < 1:
             raise ValueError(f"TaskAlignedAssigner: topk must be >= 1, got {topk}")
         self.nc, self.topk, self.alpha, self.beta, self.eps = nc, topk, alpha, beta, eps

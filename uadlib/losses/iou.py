@@ -73,9 +73,7 @@ def rotated_aspect_penalty(
     return alpha * v
 
 
-def rotated_iou(
-    pred: torch.Tensor, target: torch.Tensor, kind: str = "probiou", eps: float = 1e-7
-) -> torch.Tensor:
+def rotated_iou(pred: torch.Tensor, target: torch.Tensor, kind: str = "probiou", eps: float = 1e-7) -> torch.Tensor:
     """Similarity of paired oriented boxes ``(..., 5) x (..., 5) -> (...)``, xywhr (radians).
 
     ``probiou``: ``1 - sqrt(1 - exp(-D_B))`` (paper 004, Eqs. 4-5, Bhattacharyya distance ``D_B``

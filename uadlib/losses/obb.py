@@ -69,8 +69,16 @@ class OBBLoss(DetectionLoss):
     """
 
     DEFAULTS: Mapping[str, Any] = MappingProxyType(
-        {"box": 7.5, "cls": 0.5, "dfl": 1.5, "iou_type": "probiou", "topk": 10, "alpha": 0.5, "beta": 6.0,
-         "min_size": 2.0}
+        {
+            "box": 7.5,
+            "cls": 0.5,
+            "dfl": 1.5,
+            "iou_type": "probiou",
+            "topk": 10,
+            "alpha": 0.5,
+            "beta": 6.0,
+            "min_size": 2.0,
+        }
     )
     iou_kinds = ROTATED_IOU_KINDS
     extra_channels = 1

@@ -56,8 +56,7 @@ class AnchorLoss:
     """
 
     DEFAULTS: Mapping[str, Any] = MappingProxyType(
-        {"box": 0.05, "obj": 1.0, "cls": 0.5, "anchor_t": 4.0, "balance": None, "offset": 0.5,
-         "iou_type": "ciou"}
+        {"box": 0.05, "obj": 1.0, "cls": 0.5, "anchor_t": 4.0, "balance": None, "offset": 0.5, "iou_type": "ciou"}
     )
     loss_names = ("box_loss", "obj_loss", "cls_loss")
 
@@ -130,8 +129,7 @@ class AnchorLoss:
         pred = p[img, a, cell[..., 1], cell[..., 0]]  # (5, na, N, no); invalid candidates masked below
         pxy = pred[..., :2].sigmoid() * 2 - 0.5
         pwh = (pred[..., 2:4].sigmoid() * 2).pow(2) * anchors[None, :, None]
-        iou = aligned_iou(torch.cat((pxy, pwh), -1), tbox.expand_as(pred[..., :4]), self.hyp["iou_type"],
-                          xywh=True)
+        iou = aligned_iou(torch.cat((pxy, pwh), -1), tbox.expand_as(pred[..., :4]), self.hyp["iou_type"], xywh=True)
         vf = valid.to(iou.dtype)
         n = vf.sum().clamp(min=1)
         box = ((1 - iou) * vf).sum() / n
@@ -156,14 +154,16 @@ class AnchorLoss:
             raise ValueError(f"{owner}: {len(train_out)} maps for {self.nl} levels")
         for i, p in enumerate(train_out):
             if p.dim() != 5 or p.shape[1] != self.na or p.shape[-1] != 5 + self.nc:
-                raise ValueError(f"{owner}: level {i} must be (B, {self.na}, H, W, {5 + self.nc}), "
-                                 f"got {tuple(p.shape)}")
+                raise ValueError(
+                    f"{owner}: level {i} must be (B, {self.na}, H, W, {5 + self.nc}), got {tuple(p.shape)}"
+                )
         bs = train_out[0].shape[0]
         device = train_out[0].device
         targets = self._targets(batch, bs, device)
         anchors = self.head.anchors.to(device=device, dtype=torch.float32)
-        terms = [self._level(p.float(), targets, anchors[i], bal) for i, (p, bal) in
-                 enumerate(zip(train_out, self.balance))]
+        terms = [
+            self._level(p.float(), targets, anchors[i], bal) for i, (p, bal) in enumerate(zip(train_out, self.balance))
+        ]
         box, obj, cls = (torch.stack(t).sum() for t in zip(*terms))
         items = torch.stack((box * self.hyp["box"], obj * self.hyp["obj"], cls * self.hyp["cls"]))
         return items * bs, items.detach()

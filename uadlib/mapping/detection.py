@@ -48,33 +48,45 @@ class SourceDetector:
             return
         if not self.persistent:
             self.vmap.clear()
-        self.vmap.insert_points(
-            points_w, origin=origin, inflate_xy_m=self.inflate_xy_m, inflate_z_m=self.inflate_z_m
-        )
+        self.vmap.insert_points(points_w, origin=origin, inflate_xy_m=self.inflate_xy_m, inflate_z_m=self.inflate_z_m)
 
     def check(self, position: np.ndarray, yaw: float) -> RoiHit:
         return self.roi.query(self.vmap, position, yaw, self.threshold)
 
 
 def vision_detector(
-    depth_m: float = 7.0, resolution_m: float = 0.5, fov_deg: float = 24.0, height_m: float = 0.5,
+    depth_m: float = 7.0,
+    resolution_m: float = 0.5,
+    fov_deg: float = 24.0,
+    height_m: float = 0.5,
     model: OccupancyModel | None = None,
 ) -> SourceDetector:
     """Vision detector with the paper's settings: local map at 0.5 m, ROI 7 m deep."""
     return SourceDetector(
-        "vision", VoxelMap(resolution_m, model), RegionOfInterest(depth_m, resolution_m, fov_deg, height_m),
+        "vision",
+        VoxelMap(resolution_m, model),
+        RegionOfInterest(depth_m, resolution_m, fov_deg, height_m),
         persistent=False,
     )
 
 
 def radar_detector(
-    depth_m: float = 10.0, resolution_m: float = 1.0, fov_deg: float = 24.0, height_m: float = 1.0,
-    inflate_xy_m: float = 1.0, inflate_z_m: float = 0.0, model: OccupancyModel | None = None,
+    depth_m: float = 10.0,
+    resolution_m: float = 1.0,
+    fov_deg: float = 24.0,
+    height_m: float = 1.0,
+    inflate_xy_m: float = 1.0,
+    inflate_z_m: float = 0.0,
+    model: OccupancyModel | None = None,
 ) -> SourceDetector:
     """Radar detector with the paper's settings: global map at 1 m, ROI 10 m deep, inflated targets."""
     return SourceDetector(
-        "radar", VoxelMap(resolution_m, model), RegionOfInterest(depth_m, resolution_m, fov_deg, height_m),
-        persistent=True, inflate_xy_m=inflate_xy_m, inflate_z_m=inflate_z_m,
+        "radar",
+        VoxelMap(resolution_m, model),
+        RegionOfInterest(depth_m, resolution_m, fov_deg, height_m),
+        persistent=True,
+        inflate_xy_m=inflate_xy_m,
+        inflate_z_m=inflate_z_m,
     )
 
 

@@ -118,8 +118,10 @@ def ap_per_class(
     if correct.ndim == 1:
         correct = correct[:, None]
     if correct.shape[0] != conf.shape[0] or pred_cls.shape != conf.shape:
-        raise ValueError(f"ap_per_class: correct {correct.shape}, conf {conf.shape} and pred_cls "
-                         f"{pred_cls.shape} must describe the same detections")
+        raise ValueError(
+            f"ap_per_class: correct {correct.shape}, conf {conf.shape} and pred_cls "
+            f"{pred_cls.shape} must describe the same detections"
+        )
     keep = None if ignore is None else ~np.asarray(ignore, dtype=bool).reshape(correct.shape)
     if not presorted:
         order = sort_detections(conf, pred_cls)

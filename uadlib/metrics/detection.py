@@ -116,8 +116,9 @@ class DetectionMetrics:
         if a.size == 0:
             a = a.reshape(0, self.box_width)
         if a.ndim != 2 or a.shape[1] != self.box_width:
-            raise ValueError(f"{where}: {name} must have shape (N, {self.box_width}) "
-                             f"({self.box_format}), got {a.shape}")
+            raise ValueError(
+                f"{where}: {name} must have shape (N, {self.box_width}) ({self.box_format}), got {a.shape}"
+            )
         if not np.issubdtype(a.dtype, np.floating):
             a = a.astype(np.float32)
         if not np.isfinite(a).all():
@@ -130,8 +131,9 @@ class DetectionMetrics:
         if c.shape[0] != n:
             raise ValueError(f"{where}: {name} has {c.shape[0]} entries for {n} boxes")
         if c.size and (np.any(c != np.round(c)) or c.min() < 0 or c.max() >= self.nc):
-            raise ValueError(f"{where}: {name} must hold integer class ids in [0, {self.nc}), got "
-                             f"values in [{c.min()}, {c.max()}]")
+            raise ValueError(
+                f"{where}: {name} must hold integer class ids in [0, {self.nc}), got values in [{c.min()}, {c.max()}]"
+            )
         return c.astype(np.int64)
 
     def _bucket(self, area: np.ndarray) -> np.ndarray:
@@ -146,8 +148,10 @@ class DetectionMetrics:
         pc, gc = self._classes(pred_cls, "pred_cls", len(pb)), self._classes(gt_cls, "gt_cls", len(gb))
         conf = _array(pred_conf, "pred_conf", f"{type(self).__name__}.update", np.float64).reshape(-1)
         if conf.shape[0] != len(pb) or not np.isfinite(conf).all():
-            raise ValueError(f"{type(self).__name__}.update: pred_conf has {conf.shape[0]} entries "
-                             f"for {len(pb)} boxes, all of them must be finite")
+            raise ValueError(
+                f"{type(self).__name__}.update: pred_conf has {conf.shape[0]} entries "
+                f"for {len(pb)} boxes, all of them must be finite"
+            )
         if len(pb) and len(gb) and pb.dtype != gb.dtype:
             pb, gb = pb.astype(np.float64), gb.astype(np.float64)
         iou = self._pairwise_iou(gb, pb) if len(pb) and len(gb) else np.zeros((len(gb), len(pb)), np.float32)
@@ -236,8 +240,16 @@ class DetectionMetrics:
             return float("nan")
         ignore = np.where(mb >= 0, mb != b, (pbk != b)[:, None])
         rows = ~ignore.all(1)  # detections irrelevant to this bucket at every threshold
-        res = ap_per_class(mb[rows] == b, conf[rows], cls[rows], n_gt, self.ap_method,
-                           ignore=ignore[rows], with_curves=False, presorted=True)
+        res = ap_per_class(
+            mb[rows] == b,
+            conf[rows],
+            cls[rows],
+            n_gt,
+            self.ap_method,
+            ignore=ignore[rows],
+            with_curves=False,
+            presorted=True,
+        )
         return float(res["ap"][res["classes"]].mean())
 
     def plot(self, save_dir: str | Path, results: dict | None = None) -> list[Path]:
@@ -248,8 +260,9 @@ class DetectionMetrics:
         for key, fname in (("f1", "F1_curve.png"), ("precision", "P_curve.png"), ("recall", "R_curve.png")):
             paths.append(plot_metric_curve(r["curves"], key, d / fname, self.names))
         paths.append(plot_confusion_matrix(r["confusion_matrix"], d / "confusion_matrix.png", self.names, False))
-        paths.append(plot_confusion_matrix(r["confusion_matrix"], d / "confusion_matrix_normalized.png",
-                                           self.names, True))
+        paths.append(
+            plot_confusion_matrix(r["confusion_matrix"], d / "confusion_matrix_normalized.png", self.names, True)
+        )
         return paths
 
 
@@ -263,8 +276,9 @@ class OBBMetrics(DetectionMetrics):
     box_width = 5
     box_format = "xywhr"
 
-    def __init__(self, nc: int, names: Sequence[str] | None = None, iou_thresholds=None,
-                 iou: str = "polygon", **kwargs) -> None:
+    def __init__(
+        self, nc: int, names: Sequence[str] | None = None, iou_thresholds=None, iou: str = "polygon", **kwargs
+    ) -> None:
         if iou not in ("polygon", "probiou"):
             raise ValueError(f"OBBMetrics: iou must be 'polygon' or 'probiou', got {iou!r}")
         self.iou = iou

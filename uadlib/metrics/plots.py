@@ -94,8 +94,18 @@ def plot_confusion_matrix(
             for j in range(nc + 1):
                 if matrix[i, j] > 0:
                     text = f"{matrix[i, j]:.2f}" if normalize else f"{int(matrix[i, j])}"
-                    ax.text(j, i, text, ha="center", va="center", fontsize=6,
-                            color="white" if matrix[i, j] > 0.5 * matrix.max() else "black")
-    ax.set(xlabel="True", ylabel="Predicted",
-           title="Confusion matrix" + (" (normalised per true class)" if normalize else ""))
+                    ax.text(
+                        j,
+                        i,
+                        text,
+                        ha="center",
+                        va="center",
+                        fontsize=6,
+                        color="white" if matrix[i, j] > 0.5 * matrix.max() else "black",
+                    )
+    ax.set(
+        xlabel="True",
+        ylabel="Predicted",
+        title="Confusion matrix" + (" (normalised per true class)" if normalize else ""),
+    )
     return _save(fig, path)

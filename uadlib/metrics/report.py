@@ -12,8 +12,11 @@ def format_table(results: dict, names: Sequence[str] | None = None) -> str:
     names = names if names is not None else results.get("names")
     header = f"{'class':>16} {'images':>8} {'instances':>10} {'P':>7} {'R':>7} {'F1':>7} {'mAP50':>7} {'mAP50-95':>9}"
     n_inst = int(np.sum(results["instances"]))
-    lines = [header, f"{'all':>16} {results['n_images']:>8d} {n_inst:>10d} {results['mp']:>7.3f} "
-             f"{results['mr']:>7.3f} {results['f1']:>7.3f} {results['map50']:>7.3f} {results['map50_95']:>9.3f}"]
+    lines = [
+        header,
+        f"{'all':>16} {results['n_images']:>8d} {n_inst:>10d} {results['mp']:>7.3f} "
+        f"{results['mr']:>7.3f} {results['f1']:>7.3f} {results['map50']:>7.3f} {results['map50_95']:>9.3f}",
+    ]
     for c in np.flatnonzero(np.asarray(results["instances"]) > 0):
         label = str(names[int(c)]) if names is not None else str(c)
         lines.append(

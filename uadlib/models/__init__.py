@@ -18,14 +18,25 @@ from uadlib.models.detection import DetectionModel
 from uadlib.models.zoo import resolve_config, zoo_names
 
 
-def build_model(cfg: str | Path | dict = "yolov8n.yaml", nc: int | None = None, activation=None,
-                in_chs: int = 3) -> DetectionModel:
+def build_model(
+    cfg: str | Path | dict = "yolov8n.yaml", nc: int | None = None, activation=None, in_chs: int = 3
+) -> DetectionModel:
     """Build a detector from a zoo name (``"yolov8n.yaml"``), a YAML path or a dict."""
     return DetectionModel(cfg, in_chs=in_chs, nc=nc, activation=activation)
 
 
 __all__ = [
-    "ConfigError", "DetectionModel", "LayerRecord", "StateDictMismatch", "atomic_save", "build_layers",
-    "build_model", "import_state_dict", "load_model", "read_checkpoint", "resolve_config", "save_checkpoint",
+    "ConfigError",
+    "DetectionModel",
+    "LayerRecord",
+    "StateDictMismatch",
+    "atomic_save",
+    "build_layers",
+    "build_model",
+    "import_state_dict",
+    "load_model",
+    "read_checkpoint",
+    "resolve_config",
+    "save_checkpoint",
     "zoo_names",
 ]

@@ -63,8 +63,11 @@ def resolve_scaling(cfg: dict, where: str) -> Scaling:
         if len(values) not in (2, 3):
             raise ConfigError(f"{where}: scales[{scale!r}] must be [depth, width(, max_channels)]")
         return Scaling(float(values[0]), float(values[1]), float(values[2]) if len(values) == 3 else math.inf)
-    return Scaling(float(cfg.get("depth_multiple", 1.0)), float(cfg.get("width_multiple", 1.0)),
-                   float(cfg.get("max_channels", math.inf)))
+    return Scaling(
+        float(cfg.get("depth_multiple", 1.0)),
+        float(cfg.get("width_multiple", 1.0)),
+        float(cfg.get("max_channels", math.inf)),
+    )
 
 
 def _rows(cfg: dict, where: str) -> list:
@@ -164,8 +167,16 @@ class _Graph:
         if spec.accepts_act and "act" not in kwargs and self.act is not None:
             kwargs["act"] = self.act
         module_obj = self.construct(cls, spec, args, kwargs, n, where)
-        record = LayerRecord(i, src, n, name, args, {k: v for k, v in kwargs.items() if k != "act"},
-                             row[4] if len(row) == 5 else None, c_out)
+        record = LayerRecord(
+            i,
+            src,
+            n,
+            name,
+            args,
+            {k: v for k, v in kwargs.items() if k != "act"},
+            row[4] if len(row) == 5 else None,
+            c_out,
+        )
         return module_obj, record
 
     def wire(self, spec, src, args: list, kwargs: dict, n: int, width_scaled: bool, where: str):
@@ -206,8 +217,9 @@ class _Graph:
             raise ConfigError(f"{where}: cannot build with arguments {args} {kwargs or ''}: {e}") from None
 
 
-def build_layers(cfg: dict, in_chs: int = 3, source: str = "<dict>",
-                 activation=None) -> tuple[nn.Sequential, list[LayerRecord], set[int]]:
+def build_layers(
+    cfg: dict, in_chs: int = 3, source: str = "<dict>", activation=None
+) -> tuple[nn.Sequential, list[LayerRecord], set[int]]:
     """Build the layers of ``cfg``.
 
     Returns:

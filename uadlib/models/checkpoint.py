@@ -95,8 +95,11 @@ def import_state_dict(model: nn.Module, state: Mapping, strict: bool = True) -> 
     own = model.state_dict()
     missing = [k for k in own if k not in state]
     unexpected = [k for k in state if k not in own]
-    mismatched = [(k, v.shape, own[k].shape) for k, v in state.items()
-                  if k in own and isinstance(v, torch.Tensor) and v.shape != own[k].shape]
+    mismatched = [
+        (k, v.shape, own[k].shape)
+        for k, v in state.items()
+        if k in own and isinstance(v, torch.Tensor) and v.shape != own[k].shape
+    ]
     if mismatched or (strict and (missing or unexpected)):
         raise StateDictMismatch(missing, unexpected, mismatched)
     model.load_state_dict({k: v for k, v in state.items() if k in own}, strict=False)
@@ -131,8 +134,9 @@ def read_checkpoint(path: str | os.PathLike) -> dict:
     return ckpt
 
 
-def model_from_checkpoint(ckpt: Mapping, weights: str = "model", source: str | os.PathLike = "checkpoint"
-                          ) -> DetectionModel:
+def model_from_checkpoint(
+    ckpt: Mapping, weights: str = "model", source: str | os.PathLike = "checkpoint"
+) -> DetectionModel:
     """Rebuild the model of a checkpoint dict read by :func:`read_checkpoint` (``weights``: 'model' or 'ema')."""
     if weights not in ckpt or not isinstance(ckpt[weights], Mapping):
         raise KeyError(f"{source}: checkpoint has no {weights!r} weights")

@@ -48,8 +48,9 @@ def _device(device) -> torch.device:
         dev = torch.device(device)
         torch.empty(0, device=dev)
     except (RuntimeError, AssertionError, TypeError) as e:
-        raise RuntimeInputError(f"device {device!r} is not usable here ({type(e).__name__}: "
-                                f"{(str(e).splitlines() or [''])[0][:120]})") from None
+        raise RuntimeInputError(
+            f"device {device!r} is not usable here ({type(e).__name__}: {(str(e).splitlines() or [''])[0][:120]})"
+        ) from None
     return dev
 
 
@@ -68,10 +69,25 @@ class TorchDetector(DetectorBase):
         weights: which weights of the checkpoint, ``"model"`` or ``"ema"``.
     """
 
-    def __init__(self, model, conf: float = 0.25, iou: float = 0.7, threads: int | None = None,
-                 device: str | torch.device = "cpu", names=None, imgsz=None, classes: Sequence[int] | None = None,
-                 agnostic: bool = False, multi_label: bool = False, max_det: int = 300, max_nms: int = 30000,
-                 rotated_iou: str = "probiou", batch: int = 8, half: bool = False, weights: str = "model"):
+    def __init__(
+        self,
+        model,
+        conf: float = 0.25,
+        iou: float = 0.7,
+        threads: int | None = None,
+        device: str | torch.device = "cpu",
+        names=None,
+        imgsz=None,
+        classes: Sequence[int] | None = None,
+        agnostic: bool = False,
+        multi_label: bool = False,
+        max_det: int = 300,
+        max_nms: int = 30000,
+        rotated_iou: str = "probiou",
+        batch: int = 8,
+        half: bool = False,
+        weights: str = "model",
+    ):
         super().__init__(conf, iou, classes, agnostic, multi_label, max_det, max_nms, rotated_iou, batch)
         if threads is not None:
             torch.set_num_threads(positive_int(threads, "threads"))
@@ -92,8 +108,9 @@ class TorchDetector(DetectorBase):
         self.imgsz = parse_imgsz(imgsz if imgsz is not None else trained_size or DEFAULT_IMGSZ, "imgsz")
         step = int(max(self.stride))
         if self.imgsz[0] % step or self.imgsz[1] % step:
-            raise RuntimeInputError(f"imgsz {self.imgsz[0]}x{self.imgsz[1]} is not a multiple of the model's "
-                                    f"largest stride {step}")
+            raise RuntimeInputError(
+                f"imgsz {self.imgsz[0]}x{self.imgsz[1]} is not a multiple of the model's largest stride {step}"
+            )
         self._check_classes()
 
     def _infer(self, x: np.ndarray) -> torch.Tensor:
@@ -109,5 +126,7 @@ class TorchDetector(DetectorBase):
         return [d.float().cpu().numpy() for d in nms(raw[:n].float(), **self._nms_kwargs())]
 
     def __repr__(self) -> str:
-        return (f"TorchDetector({self.path or type(self.model).__name__!r}, task={self.task!r}, nc={self.nc}, "
-                f"imgsz={self.imgsz}, device={str(self.device)!r}, conf={self.conf}, iou={self.iou})")
+        return (
+            f"TorchDetector({self.path or type(self.model).__name__!r}, task={self.task!r}, nc={self.nc}, "
+            f"imgsz={self.imgsz}, device={str(self.device)!r}, conf={self.conf}, iou={self.iou})"
+        )

@@ -37,8 +37,10 @@ def _fmt_arg(a) -> str:
 def layer_output_shapes(model: LayerGraph, imgsz: int = 640) -> list[str]:
     """Output shape (without batch) of each top-level layer in eval mode."""
     shapes: list[str] = [""] * len(model.model)
-    hooks = [layer.register_forward_hook(lambda _m, _i, o, k=k: shapes.__setitem__(k, _shape(o)))
-             for k, layer in enumerate(model.model)]
+    hooks = [
+        layer.register_forward_hook(lambda _m, _i, o, k=k: shapes.__setitem__(k, _shape(o)))
+        for k, layer in enumerate(model.model)
+    ]
     was_training = model.training
     model.eval()
     try:
@@ -59,11 +61,24 @@ def model_summary(model: LayerGraph, imgsz: int = 640) -> str:
         if rec.kwargs:
             args += (", " if args else "") + ", ".join(f"{k}={_fmt_arg(v)}" for k, v in rec.kwargs.items())
         name = rec.module + (f" '{rec.name}'" if rec.name else "")
-        rows.append((str(rec.index), _fmt_source(rec.source, rec.index), str(rec.repeats),
-                     f"{count_params(layer):,}", name, f"[{args}]", shape))
+        rows.append(
+            (
+                str(rec.index),
+                _fmt_source(rec.source, rec.index),
+                str(rec.repeats),
+                f"{count_params(layer):,}",
+                name,
+                f"[{args}]",
+                shape,
+            )
+        )
     widths = [max(len(r[c]) for r in rows) for c in range(len(rows[0]))]
-    lines = ["  ".join(cell.rjust(w) if c in (0, 2, 3) else cell.ljust(w) for c, (cell, w) in
-                       enumerate(zip(r, widths))).rstrip() for r in rows]
+    lines = [
+        "  ".join(
+            cell.rjust(w) if c in (0, 2, 3) else cell.ljust(w) for c, (cell, w) in enumerate(zip(r, widths))
+        ).rstrip()
+        for r in rows
+    ]
     total = count_params(model)
     grads = count_params(model, trainable_only=True)
     lines.append(f"{len(model.model)} layers, {total:,} parameters, {grads:,} trainable")

@@ -14,8 +14,8 @@ V5_ANCHORS = ((10, 13, 16, 30, 33, 23), (30, 61, 62, 45, 59, 119), (116, 90, 156
 
 
 @BLOCKS.register(
-    "AnchorDetect", BlockSpec(out="none", inputs="list", example=(3, [[10, 13, 16, 30], [30, 61, 62, 45]]),
-                              example_inputs=(16, 32))
+    "AnchorDetect",
+    BlockSpec(out="none", inputs="list", example=(3, [[10, 13, 16, 30], [30, 61, 62, 45]]), example_inputs=(16, 32)),
 )
 class AnchorDetect(DetectionHead):
     """YOLOv5 head: one 1x1 conv per level predicting na anchors x (x, y, w, h, obj, classes).
@@ -62,8 +62,11 @@ class AnchorDetect(DetectionHead):
         for i, p in enumerate(maps):
             b, _, h, w, _ = p.shape
             s = float(self.stride[i])
-            gy, gx = torch.meshgrid(torch.arange(h, device=p.device, dtype=p.dtype),
-                                    torch.arange(w, device=p.device, dtype=p.dtype), indexing="ij")
+            gy, gx = torch.meshgrid(
+                torch.arange(h, device=p.device, dtype=p.dtype),
+                torch.arange(w, device=p.device, dtype=p.dtype),
+                indexing="ij",
+            )
             grid = torch.stack((gx, gy), -1).view(1, 1, h, w, 2) - 0.5
             anchor_px = (self.anchors[i] * s).view(1, self.na, 1, 1, 2)
             xy, wh, obj, cls = p.sigmoid().split((2, 2, 1, self.nc), -1)

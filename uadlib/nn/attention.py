@@ -19,8 +19,9 @@ class ChannelAttention(nn.Module):
     def __init__(self, chs: int, reduction: int = 16):
         super().__init__()
         hidden = max(chs // reduction, 1)
-        self.mlp = nn.Sequential(nn.Conv2d(chs, hidden, 1, bias=False), nn.ReLU(inplace=True),
-                                 nn.Conv2d(hidden, chs, 1, bias=False))
+        self.mlp = nn.Sequential(
+            nn.Conv2d(chs, hidden, 1, bias=False), nn.ReLU(inplace=True), nn.Conv2d(hidden, chs, 1, bias=False)
+        )
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         avg = self.mlp(x.mean((2, 3), keepdim=True))
@@ -68,7 +69,17 @@ class CBAMC3(C3):
     (B, C_in, H, W) -> (B, C_out, H, W).
     """
 
-    def __init__(self, in_chs: int, out_chs: int, n: int = 1, shortcut: bool = True, groups: int = 1,
-                 expansion: float = 0.5, act: ActLike = True, kernel_size: int = 7, reduction: int = 16):
+    def __init__(
+        self,
+        in_chs: int,
+        out_chs: int,
+        n: int = 1,
+        shortcut: bool = True,
+        groups: int = 1,
+        expansion: float = 0.5,
+        act: ActLike = True,
+        kernel_size: int = 7,
+        reduction: int = 16,
+    ):
         super().__init__(in_chs, out_chs, n, shortcut, groups, expansion, act)
         self.m.append(CBAM(int(out_chs * expansion), kernel_size, reduction))

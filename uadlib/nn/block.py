@@ -14,8 +14,16 @@ from uadlib.registry import BLOCKS, BlockSpec
 class Bottleneck(nn.Module):
     """Conv k1 -> Conv k2 with an optional residual. (B, C_in, H, W) -> (B, C_out, H, W)."""
 
-    def __init__(self, in_chs: int, out_chs: int, shortcut: bool = True, groups: int = 1,
-                 kernel_sizes=(3, 3), expansion: float = 0.5, act: ActLike = True):
+    def __init__(
+        self,
+        in_chs: int,
+        out_chs: int,
+        shortcut: bool = True,
+        groups: int = 1,
+        kernel_sizes=(3, 3),
+        expansion: float = 0.5,
+        act: ActLike = True,
+    ):
         super().__init__()
         hidden = int(out_chs * expansion)
         self.cv1 = Conv(in_chs, hidden, kernel_sizes[0], 1, act=act)
@@ -39,15 +47,23 @@ class C2f(nn.Module):
     concat (2 + n) c -> cv2 -> (B, C_out, H, W).
     """
 
-    def __init__(self, in_chs: int, out_chs: int, n: int = 1, shortcut: bool = False, groups: int = 1,
-                 expansion: float = 0.5, act: ActLike = True, bottleneck: type[nn.Module] = Bottleneck):
+    def __init__(
+        self,
+        in_chs: int,
+        out_chs: int,
+        n: int = 1,
+        shortcut: bool = False,
+        groups: int = 1,
+        expansion: float = 0.5,
+        act: ActLike = True,
+        bottleneck: type[nn.Module] = Bottleneck,
+    ):
         super().__init__()
         self.c = int(out_chs * expansion)
         self.cv1 = Conv(in_chs, 2 * self.c, 1, 1, act=act)
         self.cv2 = Conv((2 + n) * self.c, out_chs, 1, act=act)
         self.m = nn.ModuleList(
-            bottleneck(self.c, self.c, shortcut, groups, kernel_sizes=(3, 3), expansion=1.0, act=act)
-            for _ in range(n)
+            bottleneck(self.c, self.c, shortcut, groups, kernel_sizes=(3, 3), expansion=1.0, act=act) for _ in range(n)
         )
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
@@ -64,8 +80,16 @@ class C3(nn.Module):
     (B, C_in, H, W) -> [cv1 -> m, cv2] -> concat (2 c) -> cv3 -> (B, C_out, H, W), c = C_out/2.
     """
 
-    def __init__(self, in_chs: int, out_chs: int, n: int = 1, shortcut: bool = True, groups: int = 1,
-                 expansion: float = 0.5, act: ActLike = True):
+    def __init__(
+        self,
+        in_chs: int,
+        out_chs: int,
+        n: int = 1,
+        shortcut: bool = True,
+        groups: int = 1,
+        expansion: float = 0.5,
+        act: ActLike = True,
+    ):
         super().__init__()
         hidden = int(out_chs * expansion)
         self.cv1 = Conv(in_chs, hidden, 1, 1, act=act)
@@ -74,8 +98,7 @@ class C3(nn.Module):
         self.m = nn.Sequential(*self.bottlenecks(hidden, n, shortcut, groups, act))
 
     def bottlenecks(self, chs: int, n: int, shortcut: bool, groups: int, act: ActLike) -> list[nn.Module]:
-        return [Bottleneck(chs, chs, shortcut, groups, kernel_sizes=(1, 3), expansion=1.0, act=act)
-                for _ in range(n)]
+        return [Bottleneck(chs, chs, shortcut, groups, kernel_sizes=(1, 3), expansion=1.0, act=act) for _ in range(n)]
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return self.cv3(torch.cat((self.m(self.cv1(x)), self.cv2(x)), 1))

@@ -42,8 +42,14 @@ class Conv(nn.Module):
     ):
         super().__init__()
         self.conv = nn.Conv2d(
-            in_chs, out_chs, kernel_size, stride, autopad(kernel_size, padding, dilation),
-            groups=groups, dilation=dilation, bias=False,
+            in_chs,
+            out_chs,
+            kernel_size,
+            stride,
+            autopad(kernel_size, padding, dilation),
+            groups=groups,
+            dilation=dilation,
+            bias=False,
         )
         self.bn: nn.Module = nn.BatchNorm2d(out_chs, eps=BN_EPS, momentum=BN_MOMENTUM)  # Identity once fused
         self.act = make_activation(act)
@@ -63,8 +69,9 @@ class DWConv(Conv):
     """Depth-wise Conv: groups = gcd(C_in, C_out). (B, C_in, H, W) -> (B, C_out, H/s, W/s)."""
 
     def __init__(self, in_chs: int, out_chs: int, kernel_size=1, stride=1, dilation: int = 1, act: ActLike = True):
-        super().__init__(in_chs, out_chs, kernel_size, stride, groups=math.gcd(in_chs, out_chs),
-                         dilation=dilation, act=act)
+        super().__init__(
+            in_chs, out_chs, kernel_size, stride, groups=math.gcd(in_chs, out_chs), dilation=dilation, act=act
+        )
 
 
 @BLOCKS.register("Focus", BlockSpec(example=(8, 3)))
@@ -74,8 +81,9 @@ class Focus(nn.Module):
     (B, C_in, H, W) -> (B, 4 C_in, H/2, W/2) -> Conv -> (B, C_out, H/2/s, W/2/s).
     """
 
-    def __init__(self, in_chs: int, out_chs: int, kernel_size=1, stride=1, padding=None, groups: int = 1,
-                 act: ActLike = True):
+    def __init__(
+        self, in_chs: int, out_chs: int, kernel_size=1, stride=1, padding=None, groups: int = 1, act: ActLike = True
+    ):
         super().__init__()
         self.conv = Conv(in_chs * 4, out_chs, kernel_size, stride, padding, groups, act=act)
 

@@ -75,11 +75,15 @@ def _pair(value: IntPair, name: str, minimum: int) -> tuple[int, int]:
     return pair
 
 
-def _out_hw(in_hw: tuple[int, int], kernel: tuple[int, int], stride: tuple[int, int],
-            padding: tuple[int, int], dilation: tuple[int, int]) -> tuple[int, int]:
+def _out_hw(
+    in_hw: tuple[int, int],
+    kernel: tuple[int, int],
+    stride: tuple[int, int],
+    padding: tuple[int, int],
+    dilation: tuple[int, int],
+) -> tuple[int, int]:
     return tuple(  # type: ignore[return-value]
-        (n + 2 * p - d * (k - 1) - 1) // s + 1
-        for n, k, s, p, d in zip(in_hw, kernel, stride, padding, dilation)
+        (n + 2 * p - d * (k - 1) - 1) // s + 1 for n, k, s, p, d in zip(in_hw, kernel, stride, padding, dilation)
     )
 
 
@@ -88,32 +92,49 @@ def _check_shape(name: str, tensor: Tensor, expected: tuple[int, ...], why: str)
         raise ValueError(f"deform_conv2d: {name} must have shape {expected} ({why}), got {tuple(tensor.shape)}")
 
 
-def _validate(x: Tensor, offset: Tensor, weight: Tensor, bias: Tensor | None, mask: Tensor | None,
-              stride: tuple[int, int], padding: tuple[int, int],
-              dilation: tuple[int, int]) -> tuple[int, int, tuple[int, int]]:
+def _validate(
+    x: Tensor,
+    offset: Tensor,
+    weight: Tensor,
+    bias: Tensor | None,
+    mask: Tensor | None,
+    stride: tuple[int, int],
+    padding: tuple[int, int],
+    dilation: tuple[int, int],
+) -> tuple[int, int, tuple[int, int]]:
     """Check every argument; return (groups, offset_groups, (H_out, W_out))."""
     if x.dim() != 4 or weight.dim() != 4:
-        raise ValueError(f"deform_conv2d: x must be (B, C, H, W) and weight (C_out, C_in/groups, kh, kw), "
-                         f"got x {tuple(x.shape)} and weight {tuple(weight.shape)}")
+        raise ValueError(
+            f"deform_conv2d: x must be (B, C, H, W) and weight (C_out, C_in/groups, kh, kw), "
+            f"got x {tuple(x.shape)} and weight {tuple(weight.shape)}"
+        )
     b, c_in, h, w = x.shape
     c_out, c_per_group, kh, kw = weight.shape
     if c_per_group == 0 or c_in % c_per_group or c_out % (c_in // c_per_group):
-        raise ValueError(f"deform_conv2d: x has {c_in} channels, weight expects {c_per_group} per group "
-                         f"and has {c_out} outputs; C_in must be a multiple of weight.shape[1] and C_out "
-                         f"of the group count")
+        raise ValueError(
+            f"deform_conv2d: x has {c_in} channels, weight expects {c_per_group} per group "
+            f"and has {c_out} outputs; C_in must be a multiple of weight.shape[1] and C_out "
+            f"of the group count"
+        )
     groups = c_in // c_per_group
     out_hw = _out_hw((h, w), (kh, kw), stride, padding, dilation)
     if min(out_hw) < 1:
-        raise ValueError(f"deform_conv2d: input {h}x{w} is too small for kernel {kh}x{kw} with padding "
-                         f"{padding} and dilation {dilation} (output would be {out_hw[0]}x{out_hw[1]})")
+        raise ValueError(
+            f"deform_conv2d: input {h}x{w} is too small for kernel {kh}x{kw} with padding "
+            f"{padding} and dilation {dilation} (output would be {out_hw[0]}x{out_hw[1]})"
+        )
     taps = kh * kw
     if offset.dim() != 4 or offset.shape[1] == 0 or offset.shape[1] % (2 * taps):
-        raise ValueError(f"deform_conv2d: offset must be (B, 2*G*{kh}*{kw}, H_out, W_out) for a {kh}x{kw} "
-                         f"kernel, got {tuple(offset.shape)}")
+        raise ValueError(
+            f"deform_conv2d: offset must be (B, 2*G*{kh}*{kw}, H_out, W_out) for a {kh}x{kw} "
+            f"kernel, got {tuple(offset.shape)}"
+        )
     offset_groups = offset.shape[1] // (2 * taps)
     if c_in % offset_groups:
-        raise ValueError(f"deform_conv2d: {c_in} input channels are not divisible into {offset_groups} "
-                         f"offset groups (offset has {offset.shape[1]} channels)")
+        raise ValueError(
+            f"deform_conv2d: {c_in} input channels are not divisible into {offset_groups} "
+            f"offset groups (offset has {offset.shape[1]} channels)"
+        )
     _check_shape("offset", offset, (b, 2 * offset_groups * taps, *out_hw), "B, 2*G*kh*kw, H_out, W_out")
     if mask is not None:
         _check_shape("mask", mask, (b, offset_groups * taps, *out_hw), "B, G*kh*kw, H_out, W_out")
@@ -125,8 +146,14 @@ def _validate(x: Tensor, offset: Tensor, weight: Tensor, bias: Tensor | None, ma
     return groups, offset_groups, out_hw
 
 
-def _base_grid(out_hw: tuple[int, int], kernel: tuple[int, int], stride: tuple[int, int],
-               padding: tuple[int, int], dilation: tuple[int, int], like: Tensor) -> tuple[Tensor, Tensor]:
+def _base_grid(
+    out_hw: tuple[int, int],
+    kernel: tuple[int, int],
+    stride: tuple[int, int],
+    padding: tuple[int, int],
+    dilation: tuple[int, int],
+    like: Tensor,
+) -> tuple[Tensor, Tensor]:
     """Undeformed sampling positions p0 + p_k, each (H_out, W_out, 1, K) (broadcast over groups)."""
     (ho, wo), (kh, kw) = out_hw, kernel
     dev, dt = like.device, like.dtype
@@ -167,8 +194,9 @@ def _axis_factors(coord: Tensor, size: int) -> tuple[Tensor, Tensor, Tensor]:
     return first, w0, w1
 
 
-def _corners(off: Tensor, msk: Tensor | None, by: Tensor, bx: Tensor, in_hw: tuple[int, int],
-             scale: int, shift: Tensor) -> tuple[Tensor, Tensor]:
+def _corners(
+    off: Tensor, msk: Tensor | None, by: Tensor, bx: Tensor, in_hw: tuple[int, int], scale: int, shift: Tensor
+) -> tuple[Tensor, Tensor]:
     """Table rows and weights of the four bilinear neighbours of every sampling point.
 
     ``off`` is (n, rows, W_out, G, K, 2) and ``msk`` (n, rows, W_out, G, K) or None; the results
@@ -207,9 +235,18 @@ def _chunks(batch: int, out_h: int, points_per_row: int, limit: int) -> list[tup
     return [(b, min(b + step, batch), [(0, out_h)]) for b in range(0, batch, step)]
 
 
-def _conv_gather(x: Tensor, offset: Tensor, weight: Tensor, mask: Tensor | None, stride: tuple[int, int],
-                 padding: tuple[int, int], dilation: tuple[int, int], groups: int, offset_groups: int,
-                 out_hw: tuple[int, int]) -> Tensor:
+def _conv_gather(
+    x: Tensor,
+    offset: Tensor,
+    weight: Tensor,
+    mask: Tensor | None,
+    stride: tuple[int, int],
+    padding: tuple[int, int],
+    dilation: tuple[int, int],
+    groups: int,
+    offset_groups: int,
+    out_hw: tuple[int, int],
+) -> Tensor:
     """Gather strategy: im2col rows by one fused gather-and-blend, then one GEMM.
 
     The table is x in channels-last rows, row (image i, pixel, offset group g) = x[i, group g, pixel]
@@ -234,8 +271,9 @@ def _conv_gather(x: Tensor, offset: Tensor, weight: Tensor, mask: Tensor | None,
         # (n*H*W*G, C/G) rows; no copy when x is already channels-last
         table = x[b0:b1].permute(0, 2, 3, 1).contiguous().view(-1, cg)
         idt = torch.int32 if table.shape[0] < 2**31 else torch.int64
-        shift = (torch.arange(n, device=dev, dtype=idt).view(n, 1, 1, 1, 1) * (h * w * g_off)
-                 + torch.arange(g_off, device=dev, dtype=idt).view(g_off, 1))
+        shift = torch.arange(n, device=dev, dtype=idt).view(n, 1, 1, 1, 1) * (h * w * g_off) + torch.arange(
+            g_off, device=dev, dtype=idt
+        ).view(g_off, 1)
         for r0, r1 in bands:
             msk = None if msk_all is None else msk_all[b0:b1, r0:r1]
             rows, wts = _corners(off_all[b0:b1, r0:r1], msk, by[r0:r1], bx[r0:r1], (h, w), g_off, shift)
@@ -243,7 +281,7 @@ def _conv_gather(x: Tensor, offset: Tensor, weight: Tensor, mask: Tensor | None,
             if exporting:  # embedding_bag has no plain ONNX form; Gather per corner, then blend
                 col = F.embedding(rows[:, 0], table) * wts[:, 0:1]
                 for j in range(1, 4):
-                    col = col + F.embedding(rows[:, j], table) * wts[:, j:j + 1]
+                    col = col + F.embedding(rows[:, j], table) * wts[:, j : j + 1]
             else:
                 col = F.embedding_bag(rows, table, per_sample_weights=wts, mode="sum")
             pieces.append(_col_matmul(col.view(-1, g_off, taps, cg), w_col, groups).view(-1, wo, c_out))
@@ -251,10 +289,18 @@ def _conv_gather(x: Tensor, offset: Tensor, weight: Tensor, mask: Tensor | None,
     return out.view(b, ho, wo, c_out).permute(0, 3, 1, 2)
 
 
-def _inference_frame(out_hw: tuple[int, int], kernel: tuple[int, int], stride: tuple[int, int],
-                     padding: tuple[int, int], dilation: tuple[int, int], in_hw: tuple[int, int],
-                     steps: tuple[int, int], offset_groups: int, like: Tensor, index_dtype: torch.dtype,
-                     ) -> tuple[tuple[Tensor, Tensor], tuple[Tensor, Tensor], Tensor]:
+def _inference_frame(
+    out_hw: tuple[int, int],
+    kernel: tuple[int, int],
+    stride: tuple[int, int],
+    padding: tuple[int, int],
+    dilation: tuple[int, int],
+    in_hw: tuple[int, int],
+    steps: tuple[int, int],
+    offset_groups: int,
+    like: Tensor,
+    index_dtype: torch.dtype,
+) -> tuple[tuple[Tensor, Tensor], tuple[Tensor, Tensor], Tensor]:
     """Undeformed taps of the inference path, in the frame of a table padded by one pixel in front.
 
     Returns the bounds (lo_y, hi_y), shaped (H_out, kh, 1, 1, 1), and (lo_x, hi_x), shaped
@@ -265,10 +311,12 @@ def _inference_frame(out_hw: tuple[int, int], kernel: tuple[int, int], stride: t
     """
     (ho, wo), (kh, kw), (h, w) = out_hw, kernel, in_hw
     dev, dt = like.device, like.dtype
-    base_y = ((torch.arange(ho, device=dev, dtype=dt) * stride[0] + (1 - padding[0])).view(ho, 1, 1, 1, 1)
-              + (torch.arange(kh, device=dev, dtype=dt) * dilation[0]).view(1, kh, 1, 1, 1))
-    base_x = ((torch.arange(wo, device=dev, dtype=dt) * stride[1] + (1 - padding[1])).view(wo, 1, 1)
-              + (torch.arange(kw, device=dev, dtype=dt) * dilation[1]).view(1, kw, 1))
+    base_y = (torch.arange(ho, device=dev, dtype=dt) * stride[0] + (1 - padding[0])).view(ho, 1, 1, 1, 1) + (
+        torch.arange(kh, device=dev, dtype=dt) * dilation[0]
+    ).view(1, kh, 1, 1, 1)
+    base_x = (torch.arange(wo, device=dev, dtype=dt) * stride[1] + (1 - padding[1])).view(wo, 1, 1) + (
+        torch.arange(kw, device=dev, dtype=dt) * dilation[1]
+    ).view(1, kw, 1)
     groups = torch.arange(offset_groups, device=like.device, dtype=index_dtype)
     base_row = base_y.to(index_dtype) * steps[0] + (base_x.to(index_dtype) * steps[1] + groups)
     return (-base_y, (h + 1) - base_y), (-base_x, (w + 1) - base_x), base_row
@@ -312,9 +360,19 @@ def _corner_weights(ty: Tensor, tx: Tensor, msk: Tensor | None) -> Tensor:
     return wts
 
 
-def _conv_gather_inference(x: Tensor, offset: Tensor, weight: Tensor, bias: Tensor | None, mask: Tensor | None,
-                           stride: tuple[int, int], padding: tuple[int, int], dilation: tuple[int, int],
-                           groups: int, offset_groups: int, out_hw: tuple[int, int]) -> Tensor:
+def _conv_gather_inference(
+    x: Tensor,
+    offset: Tensor,
+    weight: Tensor,
+    bias: Tensor | None,
+    mask: Tensor | None,
+    stride: tuple[int, int],
+    padding: tuple[int, int],
+    dilation: tuple[int, int],
+    groups: int,
+    offset_groups: int,
+    out_hw: tuple[int, int],
+) -> Tensor:
     """Inference (no autograd) gather: samples laid out as an expanded image, then a strided conv.
 
     Differences from :func:`_conv_gather`, each measured (docs/performance.md):
@@ -337,14 +395,15 @@ def _conv_gather_inference(x: Tensor, offset: Tensor, weight: Tensor, bias: Tens
     g_off, (ho, wo) = offset_groups, out_hw
     cg, hp, wp = c_in // g_off, h + 3, w + 3
     table = x.new_zeros(b, hp, wp, c_in)
-    table[:, 1:h + 1, 1:w + 1] = x.permute(0, 2, 3, 1)
+    table[:, 1 : h + 1, 1 : w + 1] = x.permute(0, 2, 3, 1)
     table = table.view(-1, cg)  # row ((image * hp + y) * wp + x) * G + g, C/G wide
     steps, img_rows = (wp * g_off, g_off), hp * wp * g_off
     # Row arithmetic in floating point is exact below 2**24 (float32) or 2**53 (float64).
     rdt = x.dtype if x.dtype == torch.float64 or table.shape[0] < 2**24 else torch.float64
     idt = torch.int32 if table.shape[0] < 2**31 else torch.int64
-    (lo_y, hi_y), (lo_x, hi_x), base_row = _inference_frame(out_hw, (kh, kw), stride, padding, dilation, (h, w),
-                                                            steps, g_off, x, rdt)
+    (lo_y, hi_y), (lo_x, hi_x), base_row = _inference_frame(
+        out_hw, (kh, kw), stride, padding, dilation, (h, w), steps, g_off, x, rdt
+    )
     # (B, G*K*2, Ho, Wo) -> (2, B, Ho, kh, Wo, kw, G); mask -> (B, Ho, kh, Wo, kw, G): views only.
     off_all = offset.view(b, g_off, kh, kw, 2, ho, wo).permute(4, 0, 5, 2, 6, 3, 1)
     msk_all = None if mask is None else mask.view(b, g_off, kh, kw, ho, wo).permute(0, 4, 2, 5, 3, 1)
@@ -357,10 +416,13 @@ def _conv_gather_inference(x: Tensor, offset: Tensor, weight: Tensor, bias: Tens
         fx = tx.clamp_(lo_x, hi_x).floor()
         ty.sub_(fy), tx.sub_(fx)
         # One image per chunk reads its own slice of the table; several carry an image offset.
-        top = base_row[r0:r1] if n == 1 else base_row[r0:r1] + (
-            torch.arange(n, device=x.device, dtype=rdt).view(n, 1, 1, 1, 1, 1) * img_rows)
+        top = (
+            base_row[r0:r1]
+            if n == 1
+            else base_row[r0:r1] + (torch.arange(n, device=x.device, dtype=rdt).view(n, 1, 1, 1, 1, 1) * img_rows)
+        )
         top = torch.add(top, fy.to(rdt), alpha=steps[0]).add_(fx.to(rdt), alpha=steps[1])
-        part = table[b0 * img_rows:b1 * img_rows]
+        part = table[b0 * img_rows : b1 * img_rows]
         rows = _corner_rows(top, steps, part.shape[0] - 1 - sum(steps), idt)
         msk = None if msk_all is None else msk_all[b0:b1, r0:r1].clone(memory_format=torch.contiguous_format)
         wts = _corner_weights(ty, tx, msk)
@@ -395,9 +457,18 @@ def _col_matmul(col: Tensor, w_col: Tensor, groups: int) -> Tensor:
     return torch.bmm(col, w_col).transpose(0, 1).reshape(m, -1)
 
 
-def _conv_grid_sample(x: Tensor, offset: Tensor, weight: Tensor, mask: Tensor | None,
-                      stride: tuple[int, int], padding: tuple[int, int], dilation: tuple[int, int],
-                      groups: int, offset_groups: int, out_hw: tuple[int, int]) -> Tensor:
+def _conv_grid_sample(
+    x: Tensor,
+    offset: Tensor,
+    weight: Tensor,
+    mask: Tensor | None,
+    stride: tuple[int, int],
+    padding: tuple[int, int],
+    dilation: tuple[int, int],
+    groups: int,
+    offset_groups: int,
+    out_hw: tuple[int, int],
+) -> Tensor:
     """grid_sample strategy: one sampled plane per (offset group, tap), mask, then one batched GEMM.
 
     The default while autograd records and for ONNX export; returns (B, C_out, H_out, W_out).
@@ -415,8 +486,13 @@ def _conv_grid_sample(x: Tensor, offset: Tensor, weight: Tensor, mask: Tensor | 
     grid = gx.new_empty(*gx.shape, 2)  # filled in place: faster than stacking on the last axis
     grid[..., 0], grid[..., 1] = gx, gy
     grid = grid.view(b * offset_groups, taps * ho, wo, 2)
-    col = F.grid_sample(x.reshape(b * offset_groups, c_in // offset_groups, h, w), grid, mode="bilinear",
-                        padding_mode="zeros", align_corners=False)  # (B*G, C/G, K*Ho, Wo)
+    col = F.grid_sample(
+        x.reshape(b * offset_groups, c_in // offset_groups, h, w),
+        grid,
+        mode="bilinear",
+        padding_mode="zeros",
+        align_corners=False,
+    )  # (B*G, C/G, K*Ho, Wo)
     col = col.view(b, offset_groups, c_in // offset_groups, taps, ho * wo)
     if mask is not None:
         col = col * mask.view(b, offset_groups, 1, taps, ho * wo)
@@ -429,9 +505,18 @@ def _needs_grad(*tensors: Tensor | None) -> bool:
     return torch.is_grad_enabled() and any(t is not None and t.requires_grad for t in tensors)
 
 
-def deform_conv2d(x: Tensor, offset: Tensor, weight: Tensor, bias: Tensor | None = None, stride: IntPair = 1,
-                  padding: IntPair = 0, dilation: IntPair = 1, mask: Tensor | None = None, *,
-                  sampling: str = "auto") -> Tensor:
+def deform_conv2d(
+    x: Tensor,
+    offset: Tensor,
+    weight: Tensor,
+    bias: Tensor | None = None,
+    stride: IntPair = 1,
+    padding: IntPair = 0,
+    dilation: IntPair = 1,
+    mask: Tensor | None = None,
+    *,
+    sampling: str = "auto",
+) -> Tensor:
     """Deformable convolution (DCNv2 when ``mask`` is given, DCNv1 otherwise).
 
     Args:
@@ -461,15 +546,17 @@ def deform_conv2d(x: Tensor, offset: Tensor, weight: Tensor, bias: Tensor | None
         train = grad and x.shape[1] // offset_groups < _GATHER_TRAIN_CHANNELS
         sampling = "grid_sample" if exporting or train else "gather"
     if sampling == "gather" and not (grad or exporting) and x.shape[0] and x.dtype in _FAST_DTYPES:
-        return _conv_gather_inference(x, offset, weight, bias, mask, stride_, padding_, dilation_, groups,
-                                      offset_groups, out_hw)
+        return _conv_gather_inference(
+            x, offset, weight, bias, mask, stride_, padding_, dilation_, groups, offset_groups, out_hw
+        )
     conv = _conv_grid_sample if sampling == "grid_sample" or x.shape[0] == 0 else _conv_gather
     out = conv(x, offset, weight, mask, stride_, padding_, dilation_, groups, offset_groups, out_hw)
     return out if bias is None else out + bias.view(1, -1, 1, 1)
 
 
-def deform_conv2d_extra_flops(x_shape: Sequence[int], out_hw: Sequence[int], kernel_size: IntPair,
-                              offset_groups: int = 1, modulated: bool = True) -> int:
+def deform_conv2d_extra_flops(
+    x_shape: Sequence[int], out_hw: Sequence[int], kernel_size: IntPair, offset_groups: int = 1, modulated: bool = True
+) -> int:
     """FLOPs of the sampling and modulation that are not matmul/conv FLOPs.
 
     ``FlopCounterMode`` already counts the im2col GEMM, 2 * B * C_out * C_in/groups * K * H_out *
@@ -499,8 +586,18 @@ def _deform_conv_op():
     from torch.onnx import symbolic_helper
 
     @torch.library.custom_op("uadlib::onnx_deform_conv2d", mutates_args=())
-    def op(x: Tensor, weight: Tensor, offset: Tensor, mask: Tensor, bias: Tensor, stride: list[int],
-           padding: list[int], dilation: list[int], groups: int, offset_groups: int) -> Tensor:
+    def op(
+        x: Tensor,
+        weight: Tensor,
+        offset: Tensor,
+        mask: Tensor,
+        bias: Tensor,
+        stride: list[int],
+        padding: list[int],
+        dilation: list[int],
+        groups: int,
+        offset_groups: int,
+    ) -> Tensor:
         return deform_conv2d(x, offset, weight, bias, stride, padding, dilation, mask).contiguous()
 
     @op.register_fake
@@ -511,16 +608,35 @@ def _deform_conv_op():
     def symbolic(g, x, weight, offset, mask, bias, stride, padding, dilation, groups, offset_groups):
         # ONNX inputs (X, W, offset, B, mask); pads are (top, left, bottom, right).
         kernel = symbolic_helper._get_tensor_sizes(weight)[2:]
-        return g.op("DeformConv", x, weight, offset, bias, mask, dilations_i=dilation, group_i=groups,
-                    kernel_shape_i=kernel, offset_group_i=offset_groups, pads_i=padding + padding,
-                    strides_i=stride)
+        return g.op(
+            "DeformConv",
+            x,
+            weight,
+            offset,
+            bias,
+            mask,
+            dilations_i=dilation,
+            group_i=groups,
+            kernel_shape_i=kernel,
+            offset_group_i=offset_groups,
+            pads_i=padding + padding,
+            strides_i=stride,
+        )
 
     torch.onnx.register_custom_op_symbolic("uadlib::onnx_deform_conv2d", symbolic, ONNX_OPS["DeformConv"])
     return torch.ops.uadlib.onnx_deform_conv2d
 
 
-def onnx_deform_conv2d(x: Tensor, offset: Tensor, weight: Tensor, bias: Tensor | None = None, stride: IntPair = 1,
-                       padding: IntPair = 0, dilation: IntPair = 1, mask: Tensor | None = None) -> Tensor:
+def onnx_deform_conv2d(
+    x: Tensor,
+    offset: Tensor,
+    weight: Tensor,
+    bias: Tensor | None = None,
+    stride: IntPair = 1,
+    padding: IntPair = 0,
+    dilation: IntPair = 1,
+    mask: Tensor | None = None,
+) -> Tensor:
     """:func:`deform_conv2d` as one op that exports to the standard ONNX ``DeformConv`` (opset >= 19).
 
     Same arguments and result as :func:`deform_conv2d` (no autograd: an export path); a missing
@@ -535,8 +651,9 @@ def onnx_deform_conv2d(x: Tensor, offset: Tensor, weight: Tensor, bias: Tensor |
         mask = x.new_ones(x.shape[0], offset_groups * taps, *out_hw)
     if bias is None:
         bias = x.new_zeros(weight.shape[0])
-    return _deform_conv_op()(x, weight, offset, mask, bias, list(stride_), list(padding_), list(dilation_),
-                             groups, offset_groups)
+    return _deform_conv_op()(
+        x, weight, offset, mask, bias, list(stride_), list(padding_), list(dilation_), groups, offset_groups
+    )
 
 
 def deform_convs(model: nn.Module) -> list[_DeformConvNd]:
@@ -568,13 +685,28 @@ class _DeformConvNd(nn.Module):
 
     modulated = True
 
-    def __init__(self, in_chs: int, out_chs: int, kernel_size: IntPair, stride: IntPair = 1,
-                 padding: IntPair = 0, dilation: IntPair = 1, groups: int = 1, offset_groups: int = 1,
-                 bias: bool = False, *, sampling: str = "auto") -> None:
+    def __init__(
+        self,
+        in_chs: int,
+        out_chs: int,
+        kernel_size: IntPair,
+        stride: IntPair = 1,
+        padding: IntPair = 0,
+        dilation: IntPair = 1,
+        groups: int = 1,
+        offset_groups: int = 1,
+        bias: bool = False,
+        *,
+        sampling: str = "auto",
+    ) -> None:
         super().__init__()
         name = type(self).__name__
-        for arg, value in (("in_chs", in_chs), ("out_chs", out_chs), ("groups", groups),
-                           ("offset_groups", offset_groups)):
+        for arg, value in (
+            ("in_chs", in_chs),
+            ("out_chs", out_chs),
+            ("groups", groups),
+            ("offset_groups", offset_groups),
+        ):
             if not isinstance(value, int) or value < 1:
                 raise ValueError(f"{name}: {arg} must be a positive int, got {value!r}")
         if in_chs % groups or out_chs % groups:
@@ -609,13 +741,16 @@ class _DeformConvNd(nn.Module):
         if offset.dim() == 4 and offset.shape[1] != 2 * self.offset_groups * taps:
             h_in, w_in = x.shape[-2:]
             ho, wo = _out_hw((h_in, w_in), self.kernel_size, self.stride, self.padding, self.dilation)
-            raise ValueError(f"{type(self).__name__}: offset must have shape "
-                             f"{(x.shape[0], 2 * self.offset_groups * taps, ho, wo)} (offset_groups="
-                             f"{self.offset_groups}, kernel {self.kernel_size}), got {tuple(offset.shape)}")
+            raise ValueError(
+                f"{type(self).__name__}: offset must have shape "
+                f"{(x.shape[0], 2 * self.offset_groups * taps, ho, wo)} (offset_groups="
+                f"{self.offset_groups}, kernel {self.kernel_size}), got {tuple(offset.shape)}"
+            )
         if torch.onnx.is_in_onnx_export():
             return self._export(x, offset, mask)
-        return deform_conv2d(x, offset, self.weight, self.bias, self.stride, self.padding, self.dilation, mask,
-                             sampling=self.sampling)
+        return deform_conv2d(
+            x, offset, self.weight, self.bias, self.stride, self.padding, self.dilation, mask, sampling=self.sampling
+        )
 
     def _export(self, x: Tensor, offset: Tensor, mask: Tensor | None) -> Tensor:
         """The traced form: float32 sampling (also in a half-precision graph), then ``onnx_op``."""
@@ -631,8 +766,9 @@ class _DeformConvNd(nn.Module):
         if self.onnx_op == "DeformConv":
             out = onnx_deform_conv2d(x, offset, weight, bias, self.stride, self.padding, self.dilation, mask)
         else:
-            out = deform_conv2d(x, offset, weight, bias, self.stride, self.padding, self.dilation, mask,
-                                sampling=self.sampling)
+            out = deform_conv2d(
+                x, offset, weight, bias, self.stride, self.padding, self.dilation, mask, sampling=self.sampling
+            )
         return out if out.dtype == dtype else out.to(dtype)
 
     def extra_flops(self, x_shape: Sequence[int], out_hw: Sequence[int]) -> int:
@@ -640,9 +776,11 @@ class _DeformConvNd(nn.Module):
         return deform_conv2d_extra_flops(x_shape, out_hw, self.kernel_size, self.offset_groups, self.modulated)
 
     def extra_repr(self) -> str:
-        return (f"{self.in_chs}, {self.out_chs}, kernel_size={self.kernel_size}, stride={self.stride}, "
-                f"padding={self.padding}, dilation={self.dilation}, groups={self.groups}, "
-                f"offset_groups={self.offset_groups}, bias={self.bias is not None}, sampling={self.sampling!r}")
+        return (
+            f"{self.in_chs}, {self.out_chs}, kernel_size={self.kernel_size}, stride={self.stride}, "
+            f"padding={self.padding}, dilation={self.dilation}, groups={self.groups}, "
+            f"offset_groups={self.offset_groups}, bias={self.bias is not None}, sampling={self.sampling!r}"
+        )
 
 
 class ModulatedDeformConv2d(_DeformConvNd):

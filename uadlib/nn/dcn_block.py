@@ -22,8 +22,17 @@ class DCNv2(nn.Module):
     zero, so a fresh block computes the plain convolution with every mask at 0.5.
     """
 
-    def __init__(self, in_chs: int, out_chs: int, kernel_size: int = 3, stride: int = 1, padding=None,
-                 groups: int = 1, dilation: int = 1, act: ActLike = True):
+    def __init__(
+        self,
+        in_chs: int,
+        out_chs: int,
+        kernel_size: int = 3,
+        stride: int = 1,
+        padding=None,
+        groups: int = 1,
+        dilation: int = 1,
+        act: ActLike = True,
+    ):
         super().__init__()
         pad = autopad(kernel_size, padding, dilation)
         taps = kernel_size * kernel_size
@@ -61,6 +70,14 @@ class DCNBottleneck(Bottleneck):
 class C2fDCNv2(C2f):
     """C2f with deformable bottlenecks (paper 000, Fig. 2). (B, C_in, H, W) -> (B, C_out, H, W)."""
 
-    def __init__(self, in_chs: int, out_chs: int, n: int = 1, shortcut: bool = False, groups: int = 1,
-                 expansion: float = 0.5, act: ActLike = True):
+    def __init__(
+        self,
+        in_chs: int,
+        out_chs: int,
+        n: int = 1,
+        shortcut: bool = False,
+        groups: int = 1,
+        expansion: float = 0.5,
+        act: ActLike = True,
+    ):
         super().__init__(in_chs, out_chs, n, shortcut, groups, expansion, act, bottleneck=DCNBottleneck)

@@ -66,8 +66,9 @@ class TaskAttention(nn.Module):
     def __init__(self, chs: int, reduction: int = 4):
         super().__init__()
         self.chs = chs
-        self.fc = nn.Sequential(nn.Linear(chs, chs // reduction), nn.ReLU(inplace=True),
-                                nn.Linear(chs // reduction, 4 * chs))
+        self.fc = nn.Sequential(
+            nn.Linear(chs, chs // reduction), nn.ReLU(inplace=True), nn.Linear(chs // reduction, 4 * chs)
+        )
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         b, c = x.shape[:2]
@@ -131,8 +132,15 @@ _DY_SPEC: HeadSpecArgs = {**HEAD_SPEC, "example_inputs": (16, 32, 64)}
 class DyDetect(Detect):
     """Detect preceded by a DyHead tower. Per level (B, ch[i], H_i, W_i) -> (B, 4 reg_max + nc, H_i, W_i)."""
 
-    def __init__(self, nc: int = 80, hidden: int = 64, blocks: int = 1, ch: tuple[int, ...] = (),
-                 reg_max: int = 16, act: ActLike = True):
+    def __init__(
+        self,
+        nc: int = 80,
+        hidden: int = 64,
+        blocks: int = 1,
+        ch: tuple[int, ...] = (),
+        reg_max: int = 16,
+        act: ActLike = True,
+    ):
         super().__init__(nc, (hidden,) * len(ch), reg_max, act)
         self.tower = DyHeadTower(tuple(ch), hidden, blocks, act)
 
@@ -144,8 +152,16 @@ class DyDetect(Detect):
 class DyOBB(OBB):
     """OBB preceded by a DyHead tower (paper 004). Per level -> (B, 4 reg_max + nc + 1, H_i, W_i)."""
 
-    def __init__(self, nc: int = 80, ne: int = 1, hidden: int = 64, blocks: int = 1, ch: tuple[int, ...] = (),
-                 reg_max: int = 16, act: ActLike = True):
+    def __init__(
+        self,
+        nc: int = 80,
+        ne: int = 1,
+        hidden: int = 64,
+        blocks: int = 1,
+        ch: tuple[int, ...] = (),
+        reg_max: int = 16,
+        act: ActLike = True,
+    ):
         super().__init__(nc, ne, (hidden,) * len(ch), reg_max, act)
         self.tower = DyHeadTower(tuple(ch), hidden, blocks, act)
 

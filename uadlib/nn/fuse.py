@@ -28,9 +28,19 @@ def fuse_conv_bn(conv: nn.Conv2d, bn: nn.BatchNorm2d) -> nn.Conv2d:
     """A new Conv2d (with bias) computing bn(conv(x)) in eval mode."""
     # Conv2d stores kernel_size, stride, dilation (and padding, unless a mode string) as 2-tuples, though its
     # attributes are annotated tuple[int, ...] (shared with the 1-d and 3-d convs)
-    fused = nn.Conv2d(conv.in_channels, conv.out_channels, cast(_Pair, conv.kernel_size), cast(_Pair, conv.stride),
-                      cast("str | _Pair", conv.padding), cast(_Pair, conv.dilation), conv.groups,
-                      bias=True, padding_mode=conv.padding_mode, device=conv.weight.device, dtype=conv.weight.dtype)
+    fused = nn.Conv2d(
+        conv.in_channels,
+        conv.out_channels,
+        cast(_Pair, conv.kernel_size),
+        cast(_Pair, conv.stride),
+        cast("str | _Pair", conv.padding),
+        cast(_Pair, conv.dilation),
+        conv.groups,
+        bias=True,
+        padding_mode=conv.padding_mode,
+        device=conv.weight.device,
+        dtype=conv.weight.dtype,
+    )
     w, b = fold_bn_into_weight(conv.weight, conv.bias, bn)
     fused.weight.copy_(w)
     assert fused.bias is not None  # built with bias=True

@@ -75,8 +75,9 @@ class DFL(nn.Module):
 
 
 def _branch(in_chs: int, hidden: int, out_chs: int, act: ActLike) -> nn.Sequential:
-    return nn.Sequential(Conv(in_chs, hidden, 3, act=act), Conv(hidden, hidden, 3, act=act),
-                         nn.Conv2d(hidden, out_chs, 1))
+    return nn.Sequential(
+        Conv(in_chs, hidden, 3, act=act), Conv(hidden, hidden, 3, act=act), nn.Conv2d(hidden, out_chs, 1)
+    )
 
 
 @BLOCKS.register("Detect", BlockSpec(example=(3,), **HEAD_SPEC))
@@ -143,16 +144,17 @@ class OBB(Detect):
     mode too: the loss and the decoder both work on the angle, never on its logit.
     """
 
-    def __init__(self, nc: int = 80, ne: int = 1, ch: tuple[int, ...] = (), reg_max: int = 16,
-                 act: ActLike = True):
+    def __init__(self, nc: int = 80, ne: int = 1, ch: tuple[int, ...] = (), reg_max: int = 16, act: ActLike = True):
         super().__init__(nc, ch, reg_max, act)
         self.ne = ne
         angle_chs = max(ch[0] // 4, ne)
         self.cv4 = nn.ModuleList(_branch(x, angle_chs, ne, act) for x in ch)
 
     def raw_maps(self, feats: list[torch.Tensor]) -> list[torch.Tensor]:
-        return [torch.cat((self.cv2[i](x), self.cv3[i](x), (self.cv4[i](x).sigmoid() - 0.25) * math.pi), 1)
-                for i, x in enumerate(feats)]
+        return [
+            torch.cat((self.cv2[i](x), self.cv3[i](x), (self.cv4[i](x).sigmoid() - 0.25) * math.pi), 1)
+            for i, x in enumerate(feats)
+        ]
 
     def decode(self, maps: list[torch.Tensor]) -> torch.Tensor:
         """Per-level maps -> (B, 4 + nc + 1, A): rotated xywh in input pixels, class probabilities, angle."""

@@ -72,8 +72,9 @@ class UGDConv2(nn.Module):
     (B, c, H, W) -> (B, n, H/s, W/s); Eq. 9 weights.
     """
 
-    def __init__(self, in_chs: int, out_chs: int, kernel_size: int = 3, stride: int = 1, act: ActLike = True,
-                 groups: int = 4):
+    def __init__(
+        self, in_chs: int, out_chs: int, kernel_size: int = 3, stride: int = 1, act: ActLike = True, groups: int = 4
+    ):
         super().__init__()
         _check("UGDConv2", out_chs, 8)
         eighth = out_chs // 8

@@ -11,7 +11,23 @@ from uadlib.ops.obb import pairwise_probiou, probiou, xywhr2corners
 from uadlib.ops.polygon import obb_intersection_area, pairwise_polygon_iou, polygon_iou
 
 __all__ = [
-    "batched_nms", "bbox2dist", "box_area", "box_iou", "dist2bbox", "dist2rbox", "make_anchors", "nms",
-    "non_max_suppression", "non_max_suppression_obb", "obb_intersection_area", "pairwise_polygon_iou",
-    "pairwise_probiou", "polygon_iou", "probiou", "rotated_nms", "xywh2xyxy", "xyxy2xywh", "xywhr2corners",
+    "batched_nms",
+    "bbox2dist",
+    "box_area",
+    "box_iou",
+    "dist2bbox",
+    "dist2rbox",
+    "make_anchors",
+    "nms",
+    "non_max_suppression",
+    "non_max_suppression_obb",
+    "obb_intersection_area",
+    "pairwise_polygon_iou",
+    "pairwise_probiou",
+    "polygon_iou",
+    "probiou",
+    "rotated_nms",
+    "xywh2xyxy",
+    "xyxy2xywh",
+    "xywhr2corners",
 ]

@@ -173,15 +173,20 @@ def _candidates(x: torch.Tensor, nc: int, conf_thres: float, multi_label: bool, 
     return rows, conf, cls
 
 
-def _postprocess(prediction, n_extra, conf_thres, iou_thres, classes, agnostic, multi_label, max_det,
-                 max_nms, suppress, to_boxes, fn):
+def _postprocess(
+    prediction, n_extra, conf_thres, iou_thres, classes, agnostic, multi_label, max_det, max_nms, suppress, to_boxes, fn
+):
     if not isinstance(prediction, torch.Tensor) or prediction.ndim != 3:
-        raise ValueError(f"{fn}: prediction must be a (B, C, A) tensor, got "
-                         f"{getattr(prediction, 'shape', type(prediction).__name__)}")
+        raise ValueError(
+            f"{fn}: prediction must be a (B, C, A) tensor, got "
+            f"{getattr(prediction, 'shape', type(prediction).__name__)}"
+        )
     nc = prediction.shape[1] - 4 - n_extra
     if nc < 1:
-        raise ValueError(f"{fn}: prediction has {prediction.shape[1]} channels; expected 4 box values, "
-                         f"at least one class score{' and the angle' if n_extra else ''}")
+        raise ValueError(
+            f"{fn}: prediction has {prediction.shape[1]} channels; expected 4 box values, "
+            f"at least one class score{' and the angle' if n_extra else ''}"
+        )
     if not 0 <= conf_thres <= 1 or not 0 <= iou_thres <= 1:
         raise ValueError(f"{fn}: conf_thres and iou_thres must be in [0, 1], got {conf_thres}, {iou_thres}")
     out = []
@@ -221,8 +226,20 @@ def non_max_suppression(
     Returns:
         one (n, 6) tensor per image: x1, y1, x2, y2, conf, cls, in descending conf order.
     """
-    return _postprocess(prediction, 0, conf_thres, iou_thres, classes, agnostic, multi_label, max_det,
-                        max_nms, box_iou, lambda rows, nc: xywh2xyxy(rows[:, :4]), "non_max_suppression")
+    return _postprocess(
+        prediction,
+        0,
+        conf_thres,
+        iou_thres,
+        classes,
+        agnostic,
+        multi_label,
+        max_det,
+        max_nms,
+        box_iou,
+        lambda rows, nc: xywh2xyxy(rows[:, :4]),
+        "non_max_suppression",
+    )
 
 
 def non_max_suppression_obb(
@@ -248,5 +265,17 @@ def non_max_suppression_obb(
     def to_boxes(rows: torch.Tensor, nc: int) -> torch.Tensor:
         return torch.cat((rows[:, :4], rows[:, 4 + nc : 5 + nc]), 1)
 
-    return _postprocess(prediction, 1, conf_thres, iou_thres, classes, agnostic, multi_label, max_det,
-                        max_nms, _ROTATED_IOU[iou], to_boxes, "non_max_suppression_obb")
+    return _postprocess(
+        prediction,
+        1,
+        conf_thres,
+        iou_thres,
+        classes,
+        agnostic,
+        multi_label,
+        max_det,
+        max_nms,
+        _ROTATED_IOU[iou],
+        to_boxes,
+        "non_max_suppression_obb",
+    )

@@ -15,9 +15,7 @@ def xywhr2corners(boxes: torch.Tensor) -> torch.Tensor:
     cos, sin = torch.cos(r), torch.sin(r)
     vec_w = torch.cat((w / 2 * cos, w / 2 * sin), -1)
     vec_h = torch.cat((-h / 2 * sin, h / 2 * cos), -1)
-    return torch.stack(
-        (ctr + vec_w + vec_h, ctr - vec_w + vec_h, ctr - vec_w - vec_h, ctr + vec_w - vec_h), dim=-2
-    )
+    return torch.stack((ctr + vec_w + vec_h, ctr - vec_w + vec_h, ctr - vec_w - vec_h, ctr + vec_w - vec_h), dim=-2)
 
 
 def gaussian_covariance(boxes: torch.Tensor):

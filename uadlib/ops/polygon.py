@@ -140,8 +140,9 @@ def pairwise_polygon_iou(
     _check(boxes1, "boxes1")
     _check(boxes2, "boxes2")
     if boxes1.ndim != 2 or boxes2.ndim != 2:
-        raise ValueError(f"pairwise_polygon_iou expects (N, 5) and (M, 5), got {tuple(boxes1.shape)} "
-                         f"and {tuple(boxes2.shape)}")
+        raise ValueError(
+            f"pairwise_polygon_iou expects (N, 5) and (M, 5), got {tuple(boxes1.shape)} and {tuple(boxes2.shape)}"
+        )
     dtype = torch.promote_types(boxes1.dtype, boxes2.dtype)
     b1, b2 = _abs_size(boxes1.to(dtype)), _abs_size(boxes2.to(dtype))
     out = b1.new_zeros(b1.shape[0], b2.shape[0])

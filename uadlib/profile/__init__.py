@@ -24,8 +24,15 @@ def model_size_mb(model: nn.Module, dtype: torch.dtype = torch.float16) -> float
     return buf.tell() / 1e6
 
 
-def profile(model: nn.Module, imgsz=640, batch: int = 1, fuse: bool = True, latency: bool = False,
-            threads: int | None = None, runs: int = 20) -> dict:
+def profile(
+    model: nn.Module,
+    imgsz=640,
+    batch: int = 1,
+    fuse: bool = True,
+    latency: bool = False,
+    threads: int | None = None,
+    runs: int = 20,
+) -> dict:
     """Parameters, size and GFLOPs of ``model`` at ``imgsz`` (batch 1 by default).
 
     Counting runs on a copy in eval mode; ``fuse`` folds BatchNorm first (what deployment runs),
@@ -41,13 +48,20 @@ def profile(model: nn.Module, imgsz=640, batch: int = 1, fuse: bool = True, late
     if fuse and callable(fuse_bn):
         fuse_bn()
     flops = count_flops_all(work, imgsz, batch)
-    result = {"params": params, "gflops": flops["gflops"], "gflops_conv": gflops_conv,
-              "size_mb_fp16": size16, "size_mb_fp32": size32, "imgsz": imgsz, "batch": batch,
-              "gflops_matmul_conv": flops["gflops_matmul_conv"], "gflops_other": flops["gflops_other"]}
+    result = {
+        "params": params,
+        "gflops": flops["gflops"],
+        "gflops_conv": gflops_conv,
+        "size_mb_fp16": size16,
+        "size_mb_fp32": size32,
+        "imgsz": imgsz,
+        "batch": batch,
+        "gflops_matmul_conv": flops["gflops_matmul_conv"],
+        "gflops_other": flops["gflops_other"],
+    }
     if latency:
         result["latency_ms"] = measure_latency(work, imgsz, batch, threads=threads, runs=runs, fuse=False)
     return result
 
 
-__all__ = ["count_flops_all", "count_flops_conv_modules", "count_params", "measure_latency", "model_size_mb",
-           "profile"]
+__all__ = ["count_flops_all", "count_flops_conv_modules", "count_params", "measure_latency", "model_size_mb", "profile"]

@@ -11,8 +11,15 @@ from torch import nn
 
 
 @torch.inference_mode()
-def measure_latency(model: nn.Module, imgsz=640, batch: int = 1, threads: int | None = None, runs: int = 20,
-                    warmup: int = 3, fuse: bool = True) -> float:
+def measure_latency(
+    model: nn.Module,
+    imgsz=640,
+    batch: int = 1,
+    threads: int | None = None,
+    runs: int = 20,
+    warmup: int = 3,
+    fuse: bool = True,
+) -> float:
     """Median milliseconds per forward pass (eval mode; BN folded when ``fuse``; ``threads`` CPU threads)."""
     work = copy.deepcopy(model).eval()
     fuse_bn = getattr(work, "fuse", None)

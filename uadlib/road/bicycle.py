@@ -80,12 +80,14 @@ def euler_step(z: np.ndarray, u: np.ndarray, dt: float, wheelbase: float) -> np.
     thousands of these per second, where array overhead would dominate)."""
     x, y, psi, v = float(z[0]), float(z[1]), float(z[2]), float(z[3])
     a, delta = float(u[0]), float(u[1])
-    return np.array([
-        x + dt * v * math.cos(psi),
-        y + dt * v * math.sin(psi),
-        psi + dt * v * math.tan(delta) / wheelbase,
-        v + dt * a,
-    ])
+    return np.array(
+        [
+            x + dt * v * math.cos(psi),
+            y + dt * v * math.sin(psi),
+            psi + dt * v * math.tan(delta) / wheelbase,
+            v + dt * a,
+        ]
+    )
 
 
 def jacobians(z: np.ndarray, u: np.ndarray, wheelbase: float) -> tuple[np.ndarray, np.ndarray]:

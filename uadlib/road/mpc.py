@@ -173,8 +173,12 @@ class LTVMPC:
             G, h = self._constraints(cond, plan, np.asarray(previous_input, np.float64), obstacles, road_bounds)
             result = solve_qp(P, q, G, h)
             plan = result.x[: NU * n].reshape(n, NU)
-            plan = np.column_stack([np.clip(plan[:, 0], *self.params.accel_bounds),
-                                    np.clip(plan[:, 1], -self.params.max_steer, self.params.max_steer)])
+            plan = np.column_stack(
+                [
+                    np.clip(plan[:, 0], *self.params.accel_bounds),
+                    np.clip(plan[:, 1], -self.params.max_steer, self.params.max_steer),
+                ]
+            )
             # The interior point solution sits strictly inside the bounds; clipping only removes rounding.
         assert result is not None  # MPCConfig checks sqp_iterations >= 1
         self._plan = plan

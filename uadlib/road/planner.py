@@ -99,8 +99,10 @@ class LocalPlanner:
         self.horizon, self.dt = horizon, dt
         self.pursuit = PurePursuit(params, pursuit or PurePursuitConfig(base=6.0, gain=1.4, max_lookahead=45.0))
         # A straight lane is one segment: projections and look-ahead searches stay O(1).
-        self.lanes = [ReferencePath.straight((-100.0, road.lane_centre(i)), 0.0, road.length, spacing=road.length)
-                      for i in range(road.n_lanes)]
+        self.lanes = [
+            ReferencePath.straight((-100.0, road.lane_centre(i)), 0.0, road.length, spacing=road.length)
+            for i in range(road.n_lanes)
+        ]
         self.target_lane: int | None = None
         self.waiting_for: int | None = None
         self._last_decision = -np.inf
@@ -205,16 +207,22 @@ class LocalPlanner:
         choice = target
         self.waiting_for = None
         if self._obstructed(ego, tracks, target):
-            better = [ln for ln in (target - 1, target + 1) if 0 <= ln < self.road.n_lanes
-                      and self._better(ego, tracks, ln, target)]
+            better = [
+                ln
+                for ln in (target - 1, target + 1)
+                if 0 <= ln < self.road.n_lanes and self._better(ego, tracks, ln, target)
+            ]
             options = [ln for ln in better if self._safe(ego, tracks, ln)]
             if options:
                 choice = min(options)
             elif better:
                 # The better lane is blocked for now: match its traffic to merge into the next gap.
                 self.waiting_for = min(better)
-        elif (target > 0 and not self._obstructed(ego, tracks, target - 1, self.config.return_time)
-              and self._safe(ego, tracks, target - 1)):
+        elif (
+            target > 0
+            and not self._obstructed(ego, tracks, target - 1, self.config.return_time)
+            and self._safe(ego, tracks, target - 1)
+        ):
             # Going back needs a longer clear stretch than staying: no weaving in and out.
             choice = target - 1
         if choice != target:

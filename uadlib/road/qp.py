@@ -67,7 +67,12 @@ def _reduced_inverse_factor(M: np.ndarray) -> np.ndarray:
 
 
 def _newton(
-    G: np.ndarray, chol_inv: np.ndarray, rd: np.ndarray, rp: np.ndarray, s: np.ndarray, z: np.ndarray,
+    G: np.ndarray,
+    chol_inv: np.ndarray,
+    rd: np.ndarray,
+    rp: np.ndarray,
+    s: np.ndarray,
+    z: np.ndarray,
     rc: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Newton direction for residuals (rd, rp, rc), eliminating Δs and Δz:
@@ -129,8 +134,11 @@ def solve_qp(
         rp = G @ x + s - h
         mu = float(s @ z) / m
         obj = float(0.5 * x @ P @ x + q @ x)
-        if (np.abs(rd).max() <= tol * q_scale and np.abs(rp).max() <= tol * h_scale
-                and float(np.max(s * z)) <= 1e-2 * tol * (1.0 + abs(obj))):
+        if (
+            np.abs(rd).max() <= tol * q_scale
+            and np.abs(rp).max() <= tol * h_scale
+            and float(np.max(s * z)) <= 1e-2 * tol * (1.0 + abs(obj))
+        ):
             status = "optimal"
             it -= 1
             break

@@ -105,5 +105,7 @@ class ObstacleTracker:
         self.ids, self.x, self.P, self.last_seen = self.ids[alive], self.x[alive], self.P[alive], self.last_seen[alive]
 
     def estimates(self) -> list[TrackEstimate]:
-        return [TrackEstimate(int(i), x[:2].copy(), x[2:].copy(), P[:2, :2].copy())
-                for i, x, P in zip(self.ids, self.x, self.P)]
+        return [
+            TrackEstimate(int(i), x[:2].copy(), x[2:].copy(), P[:2, :2].copy())
+            for i, x, P in zip(self.ids, self.x, self.P)
+        ]

@@ -55,9 +55,18 @@ class DetectorBase:
     imgsz: tuple[int, int]
     fixed_batch: int | None = None
 
-    def __init__(self, conf: float = 0.25, iou: float = 0.7, classes: Sequence[int] | None = None,
-                 agnostic: bool = False, multi_label: bool = False, max_det: int = 300, max_nms: int = 30000,
-                 rotated_iou: str = "probiou", batch: int = 8):
+    def __init__(
+        self,
+        conf: float = 0.25,
+        iou: float = 0.7,
+        classes: Sequence[int] | None = None,
+        agnostic: bool = False,
+        multi_label: bool = False,
+        max_det: int = 300,
+        max_nms: int = 30000,
+        rotated_iou: str = "probiou",
+        batch: int = 8,
+    ):
         self.conf = unit_interval(conf, "conf")
         self.iou = unit_interval(iou, "iou")
         self.classes = None if classes is None else [int(c) for c in classes]
@@ -74,8 +83,9 @@ class DetectorBase:
         if self.classes is not None:
             bad = [c for c in self.classes if not 0 <= c < len(self.names)]
             if bad:
-                raise RuntimeInputError(f"classes {bad} out of range: the model has {len(self.names)} classes "
-                                        f"(0..{len(self.names) - 1})")
+                raise RuntimeInputError(
+                    f"classes {bad} out of range: the model has {len(self.names)} classes (0..{len(self.names) - 1})"
+                )
 
     @property
     def nc(self) -> int:
@@ -98,8 +108,9 @@ class DetectorBase:
             return self._run([images])[0]
         if isinstance(images, (list, tuple)):
             return self._run(list(images))
-        raise RuntimeInputError(f"expected an H x W x 3 uint8 BGR numpy array or a list of them, "
-                                f"got {type(images).__name__}")
+        raise RuntimeInputError(
+            f"expected an H x W x 3 uint8 BGR numpy array or a list of them, got {type(images).__name__}"
+        )
 
     predict = __call__
 
@@ -113,7 +124,7 @@ class DetectorBase:
         results: list[ImageResult] = []
         step = self.chunk_size
         for start in range(0, len(checked), step):
-            results.extend(self._run_chunk(checked[start:start + step]))
+            results.extend(self._run_chunk(checked[start : start + step]))
         return results
 
     def _run_chunk(self, images: list[np.ndarray]) -> list[ImageResult]:
@@ -152,9 +163,15 @@ class DetectorBase:
         self.stats.reset()
 
     def _nms_kwargs(self) -> dict:
-        kw: dict[str, Any] = dict(conf_thres=self.conf, iou_thres=self.iou, classes=self.classes,
-                                  agnostic=self.agnostic, multi_label=self.multi_label, max_det=self.max_det,
-                                  max_nms=self.max_nms)
+        kw: dict[str, Any] = dict(
+            conf_thres=self.conf,
+            iou_thres=self.iou,
+            classes=self.classes,
+            agnostic=self.agnostic,
+            multi_label=self.multi_label,
+            max_det=self.max_det,
+            max_nms=self.max_nms,
+        )
         if self.task == "obb":
             kw["iou"] = self.rotated_iou
         return kw

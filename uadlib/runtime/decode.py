@@ -56,7 +56,8 @@ def infer_layout(shape: Sequence, task: str, nc: int) -> OutputLayout:
     raise RuntimeInputError(
         f"model output shape {tuple(shape)} does not fit task {task!r} with {nc} classes: expected {plain} "
         f"channels (4 box values, {nc} class scores{', the angle' if task == 'obb' else ''}) on axis 1 or 2; "
-        f"check names / task")
+        f"check names / task"
+    )
 
 
 def to_canonical(raw: np.ndarray, layout: OutputLayout) -> np.ndarray:
@@ -67,19 +68,20 @@ def to_canonical(raw: np.ndarray, layout: OutputLayout) -> np.ndarray:
     if out.dtype != np.float32:
         out = out.astype(np.float32)
     if layout.objectness:
-        scores = out[:, 5:5 + layout.nc] * out[:, 4:5]
+        scores = out[:, 5 : 5 + layout.nc] * out[:, 4:5]
         out = np.concatenate((out[:, :4], scores), 1)
     return out
 
 
-def candidates(x: np.ndarray, nc: int, conf_thres: float, multi_label: bool,
-               classes: Sequence[int] | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def candidates(
+    x: np.ndarray, nc: int, conf_thres: float, multi_label: bool, classes: Sequence[int] | None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """One image's (A, C) rows -> (row index, conf, class) of every candidate above ``conf_thres``.
 
     Single-label: each anchor's best class (the first on ties; an anchor with a NaN score has a NaN
     best score and drops out). Multi-label: every (anchor, class) above the threshold, anchor-major.
     """
-    scores = x[:, 4:4 + nc]
+    scores = x[:, 4 : 4 + nc]
     if multi_label:
         rows, cls = np.nonzero(scores > conf_thres)
         conf = scores[rows, cls]
@@ -98,5 +100,5 @@ def candidates(x: np.ndarray, nc: int, conf_thres: float, multi_label: bool,
 def candidate_boxes(rows: np.ndarray, task: str, nc: int) -> np.ndarray:
     """Candidate rows (n, C) -> boxes: xyxy (n, 4) for ``detect``, xywhr (n, 5) for ``obb``."""
     if task == "obb":
-        return np.concatenate((rows[:, :4], rows[:, 4 + nc:5 + nc]), 1)
+        return np.concatenate((rows[:, :4], rows[:, 4 + nc : 5 + nc]), 1)
     return xywh2xyxy(rows[:, :4])

@@ -36,8 +36,9 @@ def _session(path: Path, threads: int | None, providers):
     available = ort.get_available_providers()
     missing = [p for p in providers if (p[0] if isinstance(p, (tuple, list)) else p) not in available]
     if missing:
-        raise RuntimeInputError(f"providers {missing} are not available in this onnxruntime "
-                                f"(available: {', '.join(available)})")
+        raise RuntimeInputError(
+            f"providers {missing} are not available in this onnxruntime (available: {', '.join(available)})"
+        )
     try:
         return ort.InferenceSession(str(path), sess_options=options, providers=providers)
     except Exception as e:  # onnxruntime raises its own types for foreign or broken files
@@ -67,10 +68,24 @@ class Detector(DetectorBase):
             that does not fit the task and classes, or a bad setting.
     """
 
-    def __init__(self, path: str | os.PathLike, conf: float = 0.25, iou: float = 0.7, threads: int | None = None,
-                 providers: Sequence | None = None, names=None, imgsz=None, task: str | None = None,
-                 classes: Sequence[int] | None = None, agnostic: bool = False, multi_label: bool = False,
-                 max_det: int = 300, max_nms: int = 30000, rotated_iou: str = "probiou", batch: int = 8):
+    def __init__(
+        self,
+        path: str | os.PathLike,
+        conf: float = 0.25,
+        iou: float = 0.7,
+        threads: int | None = None,
+        providers: Sequence | None = None,
+        names=None,
+        imgsz=None,
+        task: str | None = None,
+        classes: Sequence[int] | None = None,
+        agnostic: bool = False,
+        multi_label: bool = False,
+        max_det: int = 300,
+        max_nms: int = 30000,
+        rotated_iou: str = "probiou",
+        batch: int = 8,
+    ):
         super().__init__(conf, iou, classes, agnostic, multi_label, max_det, max_nms, rotated_iou, batch)
         self.path = Path(path)
         self.session = _session(self.path, threads, providers)
@@ -104,8 +119,10 @@ class Detector(DetectorBase):
         elif "names" in self.metadata:
             out = normalize_names(self.metadata["names"], f"{self.path}: metadata names")
         else:
-            raise RuntimeInputError(f"{self.path}: no uadlib metadata (class names) in the file; export it with "
-                                    f"uad-export or pass names=[...]")
+            raise RuntimeInputError(
+                f"{self.path}: no uadlib metadata (class names) in the file; export it with "
+                f"uad-export or pass names=[...]"
+            )
         nc = self.metadata.get("nc")
         if names is None and isinstance(nc, int) and nc != len(out):
             raise RuntimeInputError(f"{self.path}: metadata says nc={nc} but lists {len(out)} names")
@@ -124,12 +141,15 @@ class Detector(DetectorBase):
     def _resolve_imgsz(self, shape, imgsz) -> tuple[int, int]:
         fixed = tuple(shape[2:]) if all(isinstance(d, int) for d in shape[2:]) else None
         asked = parse_imgsz(imgsz, "imgsz") if imgsz is not None else None
-        recorded = parse_imgsz(self.metadata["imgsz"], f"{self.path}: metadata imgsz") \
-            if "imgsz" in self.metadata else None
+        recorded = (
+            parse_imgsz(self.metadata["imgsz"], f"{self.path}: metadata imgsz") if "imgsz" in self.metadata else None
+        )
         if fixed is not None:
             if asked is not None and asked != fixed:
-                raise RuntimeInputError(f"{self.path}: exported for {fixed[0]}x{fixed[1]} input, imgsz="
-                                        f"{asked[0]}x{asked[1]} given (leave imgsz out; images are letterboxed)")
+                raise RuntimeInputError(
+                    f"{self.path}: exported for {fixed[0]}x{fixed[1]} input, imgsz="
+                    f"{asked[0]}x{asked[1]} given (leave imgsz out; images are letterboxed)"
+                )
             return fixed
         size = asked or recorded
         if size is None:
@@ -137,8 +157,9 @@ class Detector(DetectorBase):
         stride = self.metadata.get("stride")
         step = int(max(stride)) if isinstance(stride, list) and stride else 1
         if size[0] % step or size[1] % step:
-            raise RuntimeInputError(f"{self.path}: imgsz {size[0]}x{size[1]} is not a multiple of the model's "
-                                    f"largest stride {step}")
+            raise RuntimeInputError(
+                f"{self.path}: imgsz {size[0]}x{size[1]} is not a multiple of the model's largest stride {step}"
+            )
         return size
 
     def forward(self, x: np.ndarray) -> np.ndarray:
@@ -148,8 +169,10 @@ class Detector(DetectorBase):
         ``uad-val X.onnx`` times as inference; NMS then follows on the canonical output.
         """
         if tuple(x.shape[2:]) != self.imgsz:
-            raise RuntimeInputError(f"{self.path}: exported for {self.imgsz[0]}x{self.imgsz[1]} input, got "
-                                    f"{x.shape[2]}x{x.shape[3]} (set imgsz={self.imgsz[0]})")
+            raise RuntimeInputError(
+                f"{self.path}: exported for {self.imgsz[0]}x{self.imgsz[1]} input, got "
+                f"{x.shape[2]}x{x.shape[3]} (set imgsz={self.imgsz[0]})"
+            )
         if self.fixed_batch not in (None, 1, x.shape[0]):
             raise RuntimeInputError(f"{self.path}: exported for batch {self.fixed_batch}, got {x.shape[0]}")
         if self.fixed_batch == 1 and x.shape[0] > 1:
@@ -179,5 +202,7 @@ class Detector(DetectorBase):
 
     def __repr__(self) -> str:
         batch = self.fixed_batch or "dynamic"
-        return (f"Detector({str(self.path)!r}, task={self.task!r}, nc={self.nc}, imgsz={self.imgsz}, "
-                f"batch={batch}, conf={self.conf}, iou={self.iou})")
+        return (
+            f"Detector({str(self.path)!r}, task={self.task!r}, nc={self.nc}, imgsz={self.imgsz}, "
+            f"batch={batch}, conf={self.conf}, iou={self.iou})"
+        )

@@ -16,8 +16,7 @@ def colour(cls: int) -> tuple[int, int, int]:
     return int(b * 255), int(g * 255), int(r * 255)
 
 
-def draw_result(img: np.ndarray, result: ImageResult, line_width: int | None = None,
-                labels: bool = True) -> np.ndarray:
+def draw_result(img: np.ndarray, result: ImageResult, line_width: int | None = None, labels: bool = True) -> np.ndarray:
     """A copy of the BGR ``img`` with ``result``'s detections drawn on it."""
     out = img.copy()
     lw = line_width or max(1, round(sum(out.shape[:2]) / 2 * 0.003))
@@ -33,6 +32,7 @@ def draw_result(img: np.ndarray, result: ImageResult, line_width: int | None = N
         x, y = int(pts[:, 0, 0].min()), int(pts[:, 0, 1].min())
         y = y if y - th - base >= 0 else y + th + base  # keep the label inside the image
         cv2.rectangle(out, (x, y - th - base), (x + tw, y), c, -1, cv2.LINE_AA)
-        cv2.putText(out, text, (x, y - base), cv2.FONT_HERSHEY_SIMPLEX, scale, (255, 255, 255),
-                    max(lw - 1, 1), cv2.LINE_AA)
+        cv2.putText(
+            out, text, (x, y - base), cv2.FONT_HERSHEY_SIMPLEX, scale, (255, 255, 255), max(lw - 1, 1), cv2.LINE_AA
+        )
     return out

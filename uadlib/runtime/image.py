@@ -17,8 +17,28 @@ import numpy as np
 
 from uadlib.runtime.errors import RuntimeInputError
 
-IMAGE_SUFFIXES = (".bmp", ".dib", ".jpeg", ".jpg", ".jpe", ".jp2", ".png", ".webp", ".pbm", ".pgm", ".ppm",
-                  ".pxm", ".pnm", ".sr", ".ras", ".tiff", ".tif", ".exr", ".hdr", ".pic")
+IMAGE_SUFFIXES = (
+    ".bmp",
+    ".dib",
+    ".jpeg",
+    ".jpg",
+    ".jpe",
+    ".jp2",
+    ".png",
+    ".webp",
+    ".pbm",
+    ".pgm",
+    ".ppm",
+    ".pxm",
+    ".pnm",
+    ".sr",
+    ".ras",
+    ".tiff",
+    ".tif",
+    ".exr",
+    ".hdr",
+    ".pic",
+)
 
 
 def _to_uint8(img: np.ndarray, what: str) -> np.ndarray:
@@ -28,12 +48,15 @@ def _to_uint8(img: np.ndarray, what: str) -> np.ndarray:
         return np.round(img / 257.0).astype(np.uint8)  # 65535 / 257 = 255 exactly
     if img.dtype == np.bool_ or not np.issubdtype(img.dtype, np.integer):
         kind = "float" if np.issubdtype(img.dtype, np.floating) else str(img.dtype)
-        raise RuntimeInputError(f"{what}: {kind} images are not accepted ({img.dtype}); convert to uint8 first, "
-                                f"e.g. (img * 255).round().astype(np.uint8) for values in 0..1")
+        raise RuntimeInputError(
+            f"{what}: {kind} images are not accepted ({img.dtype}); convert to uint8 first, "
+            f"e.g. (img * 255).round().astype(np.uint8) for values in 0..1"
+        )
     lo, hi = int(img.min()), int(img.max())
     if lo < 0 or hi > 255:
-        raise RuntimeInputError(f"{what}: {img.dtype} values span {lo}..{hi}, outside 0..255; "
-                                f"pass uint8 (or uint16, which is scaled)")
+        raise RuntimeInputError(
+            f"{what}: {img.dtype} values span {lo}..{hi}, outside 0..255; pass uint8 (or uint16, which is scaled)"
+        )
     return img.astype(np.uint8)
 
 
@@ -46,8 +69,9 @@ def as_bgr8(img, what: str = "image") -> np.ndarray:
     if img.ndim == 3 and img.shape[2] == 1:
         img = img[..., 0]
     if img.ndim not in (2, 3) or (img.ndim == 3 and img.shape[2] not in (3, 4)):
-        raise RuntimeInputError(f"{what}: expected H x W (gray), H x W x 3 (BGR) or H x W x 4 (BGRA), "
-                                f"got shape {img.shape}")
+        raise RuntimeInputError(
+            f"{what}: expected H x W (gray), H x W x 3 (BGR) or H x W x 4 (BGRA), got shape {img.shape}"
+        )
     img = np.ascontiguousarray(_to_uint8(img, what))
     if img.ndim == 2:
         return cv2.cvtColor(img, cv2.COLOR_GRAY2BGR)

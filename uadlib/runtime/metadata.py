@@ -42,8 +42,9 @@ def normalize_names(names, what: str) -> list[str]:
         by_id = {int(k): v for k, v in names.items()}
         names = [by_id[i] for i in ids]
     if isinstance(names, str) or not isinstance(names, (list, tuple)) or not names:
-        raise RuntimeInputError(f"{what}: names must be a non-empty list of class names or a {{id: name}} mapping, "
-                                f"got {names!r:.60}")
+        raise RuntimeInputError(
+            f"{what}: names must be a non-empty list of class names or a {{id: name}} mapping, got {names!r:.60}"
+        )
     return [str(n) for n in names]
 
 

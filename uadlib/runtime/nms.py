@@ -136,23 +136,29 @@ def _rotated_measure(iou: str, fn: str) -> PairwiseIoU:
     return ROTATED_IOU[iou]
 
 
-def rotated_nms(boxes: np.ndarray, scores: np.ndarray, iou_thres: float, iou: str = "probiou",
-                idxs: np.ndarray | None = None) -> np.ndarray:
+def rotated_nms(
+    boxes: np.ndarray, scores: np.ndarray, iou_thres: float, iou: str = "probiou", idxs: np.ndarray | None = None
+) -> np.ndarray:
     """Greedy NMS of (N, 5) xywhr boxes with ProbIoU (``"probiou"``) or the exact polygon IoU."""
     boxes, scores = _check(boxes, scores, 5, "rotated_nms")
     measure = _rotated_measure(iou, "rotated_nms")
     return greedy_nms(boxes, scores, iou_thres, measure, groups=_check_groups(idxs, scores, "rotated_nms"))
 
 
-def _postprocess(prediction, task, conf_thres, iou_thres, classes, agnostic, multi_label, max_det, max_nms,
-                 measure, fn) -> list[np.ndarray]:
+def _postprocess(
+    prediction, task, conf_thres, iou_thres, classes, agnostic, multi_label, max_det, max_nms, measure, fn
+) -> list[np.ndarray]:
     if not isinstance(prediction, np.ndarray) or prediction.ndim != 3:
-        raise RuntimeInputError(f"{fn}: prediction must be a (B, C, A) numpy array, got "
-                                f"{getattr(prediction, 'shape', type(prediction).__name__)}")
+        raise RuntimeInputError(
+            f"{fn}: prediction must be a (B, C, A) numpy array, got "
+            f"{getattr(prediction, 'shape', type(prediction).__name__)}"
+        )
     nc = prediction.shape[1] - 4 - (task == "obb")
     if nc < 1:
-        raise RuntimeInputError(f"{fn}: prediction has {prediction.shape[1]} channels; expected 4 box values, at "
-                                f"least one class score{' and the angle' if task == 'obb' else ''}")
+        raise RuntimeInputError(
+            f"{fn}: prediction has {prediction.shape[1]} channels; expected 4 box values, at "
+            f"least one class score{' and the angle' if task == 'obb' else ''}"
+        )
     if not (0 <= conf_thres <= 1 and 0 <= iou_thres <= 1):
         raise RuntimeInputError(f"{fn}: conf_thres and iou_thres must be in [0, 1], got {conf_thres}, {iou_thres}")
     width = 5 if task == "obb" else 4
@@ -184,8 +190,19 @@ def non_max_suppression(
     The arguments mean what they mean in :func:`uadlib.ops.non_max_suppression`. Returns one
     (n, 6) float32 array per image: x1, y1, x2, y2, conf, cls, in descending conf order.
     """
-    return _postprocess(prediction, "detect", conf_thres, iou_thres, classes, agnostic, multi_label, max_det,
-                        max_nms, box_iou, "non_max_suppression")
+    return _postprocess(
+        prediction,
+        "detect",
+        conf_thres,
+        iou_thres,
+        classes,
+        agnostic,
+        multi_label,
+        max_det,
+        max_nms,
+        box_iou,
+        "non_max_suppression",
+    )
 
 
 def non_max_suppression_obb(
@@ -201,5 +218,16 @@ def non_max_suppression_obb(
 ) -> list[np.ndarray]:
     """Oriented twin for (B, 4 + nc + 1, A) outputs; one (n, 7) array per image: cx, cy, w, h, angle, conf, cls."""
     measure = _rotated_measure(iou, "non_max_suppression_obb")
-    return _postprocess(prediction, "obb", conf_thres, iou_thres, classes, agnostic, multi_label, max_det,
-                        max_nms, measure, "non_max_suppression_obb")
+    return _postprocess(
+        prediction,
+        "obb",
+        conf_thres,
+        iou_thres,
+        classes,
+        agnostic,
+        multi_label,
+        max_det,
+        max_nms,
+        measure,
+        "non_max_suppression_obb",
+    )

@@ -104,7 +104,7 @@ def pairwise_polygon_iou(boxes1: np.ndarray, boxes2: np.ndarray, max_pairs: int 
         ii, jj = np.nonzero(dist2 <= np.square(reach))
     area1, area2 = b1[:, 2] * b1[:, 3], b2[:, 2] * b2[:, 3]
     for start in range(0, len(ii), max_pairs):  # batches of pairs, not a loop over boxes
-        i, j = ii[start:start + max_pairs], jj[start:start + max_pairs]
+        i, j = ii[start : start + max_pairs], jj[start : start + max_pairs]
         with np.errstate(invalid="ignore", divide="ignore"):
             inter = np.minimum(np.maximum(_intersection(b1[i], b2[j]), 0), np.minimum(area1[i], area2[j]))
             out[i, j] = inter / (area1[i] + area2[j] - inter + EPS)
@@ -119,4 +119,3 @@ def polygon_iou(boxes1: np.ndarray, boxes2: np.ndarray) -> np.ndarray:
     with np.errstate(invalid="ignore", divide="ignore"):
         inter = np.minimum(np.maximum(_intersection(b1, b2), 0), np.minimum(b1[:, 2] * b1[:, 3], b2[:, 2] * b2[:, 3]))
         return (inter / (b1[:, 2] * b1[:, 3] + b2[:, 2] * b2[:, 3] - inter + EPS)).astype(np.float32)
-

@@ -45,8 +45,10 @@ class PredictSummary:
 
     def __str__(self) -> str:
         skipped = f", {len(self.skipped)} skipped" if self.skipped else ""
-        return (f"{self.frames} images{skipped}, {self.detections} detections in {self.seconds:.1f} s "
-                f"({self.fps:.1f} images/s); {self.timing}")
+        return (
+            f"{self.frames} images{skipped}, {self.detections} detections in {self.seconds:.1f} s "
+            f"({self.fps:.1f} images/s); {self.timing}"
+        )
 
 
 class _Outputs:
@@ -74,8 +76,9 @@ class _Outputs:
             out = self.save_dir / f"{self._stem(frame.path)}.mp4"
             writer = cv2.VideoWriter(str(out), cv2.VideoWriter.fourcc(*"mp4v"), frame.fps or 30.0, (w, h))
             if not writer.isOpened():  # no MPEG-4 encoder in this OpenCV build: Motion-JPEG AVI
-                writer = cv2.VideoWriter(str(out.with_suffix(".avi")), cv2.VideoWriter.fourcc(*"MJPG"),
-                                         frame.fps or 30.0, (w, h))
+                writer = cv2.VideoWriter(
+                    str(out.with_suffix(".avi")), cv2.VideoWriter.fourcc(*"MJPG"), frame.fps or 30.0, (w, h)
+                )
             self._video = (frame.path, writer)
         return self._video[1]
 

@@ -38,8 +38,9 @@ class Detection:
         object.__setattr__(self, "xyxy", _frozen(self.xyxy).reshape(4))
 
     def __eq__(self, other) -> bool:
-        return type(other) is type(self) and _same((self.xyxy, self.conf, self.cls, self.name),
-                                                   (other.xyxy, other.conf, other.cls, other.name))
+        return type(other) is type(self) and _same(
+            (self.xyxy, self.conf, self.cls, self.name), (other.xyxy, other.conf, other.cls, other.name)
+        )
 
     # unhashable: defining __eq__ without __hash__ makes Python set __hash__ = None
 
@@ -60,8 +61,12 @@ class Detection:
         return np.array([[x1, y1], [x2, y1], [x2, y2], [x1, y2]], np.float32)
 
     def to_dict(self) -> dict:
-        return {"cls": self.cls, "name": self.name, "conf": round(float(self.conf), 5),
-                "xyxy": [round(float(v), 2) for v in self.xyxy]}
+        return {
+            "cls": self.cls,
+            "name": self.name,
+            "conf": round(float(self.conf), 5),
+            "xyxy": [round(float(v), 2) for v in self.xyxy],
+        }
 
 
 @dataclass(frozen=True, eq=False)
@@ -80,15 +85,18 @@ class OrientedDetection:
 
     def __eq__(self, other) -> bool:
         fields = ("xywhr", "polygon", "conf", "cls", "name")
-        return type(other) is type(self) and _same([getattr(self, f) for f in fields],
-                                                   [getattr(other, f) for f in fields])
+        return type(other) is type(self) and _same(
+            [getattr(self, f) for f in fields], [getattr(other, f) for f in fields]
+        )
 
     # unhashable: defining __eq__ without __hash__ makes Python set __hash__ = None
 
     def __repr__(self) -> str:
         box = ", ".join(f"{v:.1f}" for v in self.xywhr[:4])
-        return (f"OrientedDetection(name={self.name!r}, cls={self.cls}, conf={self.conf:.3f}, "
-                f"xywhr=[{box}, {self.xywhr[4]:.3f}])")
+        return (
+            f"OrientedDetection(name={self.name!r}, cls={self.cls}, conf={self.conf:.3f}, "
+            f"xywhr=[{box}, {self.xywhr[4]:.3f}])"
+        )
 
     @property
     def xyxy(self) -> np.ndarray:
@@ -96,9 +104,13 @@ class OrientedDetection:
         return np.concatenate((self.polygon.min(0), self.polygon.max(0)))
 
     def to_dict(self) -> dict:
-        return {"cls": self.cls, "name": self.name, "conf": round(float(self.conf), 5),
-                "xywhr": [round(float(v), 4 if i == 4 else 2) for i, v in enumerate(self.xywhr)],
-                "polygon": [[round(float(x), 2), round(float(y), 2)] for x, y in self.polygon]}
+        return {
+            "cls": self.cls,
+            "name": self.name,
+            "conf": round(float(self.conf), 5),
+            "xywhr": [round(float(v), 4 if i == 4 else 2) for i, v in enumerate(self.xywhr)],
+            "polygon": [[round(float(x), 2), round(float(y), 2)] for x, y in self.polygon],
+        }
 
 
 @dataclass(frozen=True)
@@ -114,8 +126,10 @@ class Timing:
         return self.preprocess + self.inference + self.postprocess
 
     def __str__(self) -> str:
-        return (f"{self.preprocess:.1f} ms preprocess, {self.inference:.1f} ms inference, "
-                f"{self.postprocess:.1f} ms postprocess per image")
+        return (
+            f"{self.preprocess:.1f} ms preprocess, {self.inference:.1f} ms inference, "
+            f"{self.postprocess:.1f} ms postprocess per image"
+        )
 
 
 class ImageResult(list):
@@ -126,8 +140,14 @@ class ImageResult(list):
     (n, 7) (the boxes, conf, cls). Also ``task``, ``names``, ``orig_shape`` (h, w) and ``timing``.
     """
 
-    def __init__(self, data: np.ndarray, task: str, names: Sequence[str], orig_shape: tuple[int, int],
-                 timing: Timing | None = None):
+    def __init__(
+        self,
+        data: np.ndarray,
+        task: str,
+        names: Sequence[str],
+        orig_shape: tuple[int, int],
+        timing: Timing | None = None,
+    ):
         width = 7 if task == "obb" else 6
         self.data = _frozen(np.asarray(data, np.float32).reshape(-1, width))
         self.task, self.names, self.orig_shape = task, list(names), tuple(int(v) for v in orig_shape)
@@ -137,8 +157,10 @@ class ImageResult(list):
         items: list[Detection] | list[OrientedDetection]
         if task == "obb":
             polygons = xywhr2corners(self.data[:, :5]) if len(self.data) else np.zeros((0, 4, 2), np.float32)
-            items = [OrientedDetection(b, p, float(c), int(k), self._name(k))
-                     for b, p, c, k in zip(self.data[:, :5], polygons, conf, cls)]
+            items = [
+                OrientedDetection(b, p, float(c), int(k), self._name(k))
+                for b, p, c, k in zip(self.data[:, :5], polygons, conf, cls)
+            ]
         else:
             items = [Detection(b, float(c), int(k), self._name(k)) for b, c, k in zip(self.data[:, :4], conf, cls)]
             polygons = np.stack([d.polygon for d in items]) if items else np.zeros((0, 4, 2), np.float32)
@@ -159,8 +181,18 @@ class ImageResult(list):
         if self.task == "obb":
             return self.data[:, :5]
         b = self.data[:, :4]
-        return _frozen(np.stack(((b[:, 0] + b[:, 2]) / 2, (b[:, 1] + b[:, 3]) / 2, b[:, 2] - b[:, 0],
-                                 b[:, 3] - b[:, 1], np.zeros(len(b), np.float32)), 1))
+        return _frozen(
+            np.stack(
+                (
+                    (b[:, 0] + b[:, 2]) / 2,
+                    (b[:, 1] + b[:, 3]) / 2,
+                    b[:, 2] - b[:, 0],
+                    b[:, 3] - b[:, 1],
+                    np.zeros(len(b), np.float32),
+                ),
+                1,
+            )
+        )
 
     def to_dicts(self) -> list[dict]:
         return [d.to_dict() for d in self]
@@ -173,8 +205,9 @@ class ImageResult(list):
         return f"ImageResult({self.orig_shape[0]}x{self.orig_shape[1]}, {self.task}: {summary})"
 
 
-def build_result(det: np.ndarray, lb: LetterboxMap, task: str, names: Sequence[str],
-                 timing: Timing | None = None) -> ImageResult:
+def build_result(
+    det: np.ndarray, lb: LetterboxMap, task: str, names: Sequence[str], timing: Timing | None = None
+) -> ImageResult:
     """NMS output in model-input pixels ((n, 6) xyxy or (n, 7) xywhr, then conf, cls) -> an ImageResult.
 
     The letterbox is undone (:mod:`uadlib.runtime.preprocess`); rows with a non-finite value are

@@ -13,8 +13,7 @@ import numpy as np
 from uadlib.runtime.errors import RuntimeInputError
 from uadlib.runtime.image import IMAGE_SUFFIXES, read_image
 
-VIDEO_SUFFIXES = (".mp4", ".avi", ".mov", ".mkv", ".m4v", ".wmv", ".mpg", ".mpeg", ".webm", ".flv", ".ts",
-                  ".gif")
+VIDEO_SUFFIXES = (".mp4", ".avi", ".mov", ".mkv", ".m4v", ".wmv", ".mpg", ".mpeg", ".webm", ".flv", ".ts", ".gif")
 
 
 def is_video(path: str | Path) -> bool:

@@ -23,8 +23,15 @@ def label_lines(result: ImageResult, save_conf: bool = False) -> list[str]:
         rows = (result.polygons / [w, h]).reshape(-1, 8).tolist()
     else:
         b = result.xyxy.astype(np.float64)
-        rows = np.stack(((b[:, 0] + b[:, 2]) / 2 / w, (b[:, 1] + b[:, 3]) / 2 / h,
-                         (b[:, 2] - b[:, 0]) / w, (b[:, 3] - b[:, 1]) / h), 1).tolist()
+        rows = np.stack(
+            (
+                (b[:, 0] + b[:, 2]) / 2 / w,
+                (b[:, 1] + b[:, 3]) / 2 / h,
+                (b[:, 2] - b[:, 0]) / w,
+                (b[:, 3] - b[:, 1]) / h,
+            ),
+            1,
+        ).tolist()
     for k, vals, conf in zip(result.cls.tolist(), rows, result.conf.tolist()):
         text = " ".join(f"{v:.6f}" for v in vals)
         lines.append(f"{k} {text} {conf:.5f}" if save_conf else f"{k} {text}")
@@ -41,8 +48,14 @@ def write_labels(path: str | os.PathLike, result: ImageResult, save_conf: bool =
 
 def prediction_record(source: Path, frame: int | None, result: ImageResult) -> dict:
     """One entry of predictions.json: the source, frame number, image size and the detections."""
-    return {"source": str(source), "frame": frame, "height": result.orig_shape[0], "width": result.orig_shape[1],
-            "task": result.task, "detections": result.to_dicts()}
+    return {
+        "source": str(source),
+        "frame": frame,
+        "height": result.orig_shape[0],
+        "width": result.orig_shape[1],
+        "task": result.task,
+        "detections": result.to_dicts(),
+    }
 
 
 def write_json(path: str | os.PathLike, records: list[dict]) -> Path:

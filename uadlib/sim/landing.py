@@ -36,13 +36,21 @@ def landing_scenarios() -> dict[str, LandingScenario]:
     base = LandingScenario()
     return {
         "nominal": base,
-        "varying_speed": replace(base, name="varying_speed",
-                                 platform=PlatformSpec(speed_amplitude=0.5, speed_period_s=8.0, yaw_rate_deg_s=2.0)),
+        "varying_speed": replace(
+            base,
+            name="varying_speed",
+            platform=PlatformSpec(speed_amplitude=0.5, speed_period_s=8.0, yaw_rate_deg_s=2.0),
+        ),
         "accelerating": replace(base, name="accelerating", platform=PlatformSpec(speed_mean=0.5, speed_ramp=0.1)),
-        "dropouts": replace(base, name="dropouts",
-                            sensors=LandingSensorSpec(dropout_prob=0.4, blackouts=((8.0, 9.5),))),
-        "gusts": replace(base, name="gusts", turbulence_std=0.8,
-                         gusts=(Gust(10.0, 2.0, (0.0, 4.0, 0.0)), Gust(16.0, 2.0, (-3.0, -3.0, 0.0)))),
+        "dropouts": replace(
+            base, name="dropouts", sensors=LandingSensorSpec(dropout_prob=0.4, blackouts=((8.0, 9.5),))
+        ),
+        "gusts": replace(
+            base,
+            name="gusts",
+            turbulence_std=0.8,
+            gusts=(Gust(10.0, 2.0, (0.0, 4.0, 0.0)), Gust(16.0, 2.0, (-3.0, -3.0, 0.0))),
+        ),
         "fast_platform": replace(base, name="fast_platform", platform=PlatformSpec(speed_mean=2.0)),
     }
 
@@ -56,8 +64,20 @@ class LandingResult:
     metrics: dict[str, float]
 
 
-_LOG_KEYS = ("t", "position", "velocity", "ref_position", "ref_velocity", "marker", "marker_velocity",
-             "roll", "pitch", "phase", "source", "detected")
+_LOG_KEYS = (
+    "t",
+    "position",
+    "velocity",
+    "ref_position",
+    "ref_velocity",
+    "marker",
+    "marker_velocity",
+    "roll",
+    "pitch",
+    "phase",
+    "source",
+    "detected",
+)
 
 
 def simulate_landing(scenario: LandingScenario | None = None, config: LandingConfig | None = None) -> LandingResult:
@@ -86,19 +106,32 @@ def simulate_landing(scenario: LandingScenario | None = None, config: LandingCon
         nav = drone.position + rng.normal(0, s.nav_noise_std)
         force = ctrl.step(t, nav, roll_m, pitch_m, rng_m, dets)
         seen = -1 if dets is None else (dets["large"] is not None) + 2 * (dets["small"] is not None)
-        record = {"t": t, "position": drone.position, "velocity": drone.velocity,
-                  "ref_position": ctrl.reference.state[:, 0], "ref_velocity": ctrl.reference.state[:, 1],
-                  "marker": platform.marker_position(), "marker_velocity": platform.velocity(),
-                  "roll": drone.roll, "pitch": drone.pitch, "phase": list(LandingPhase).index(ctrl.phase),
-                  "source": ctrl.source == "small", "detected": seen}
+        record = {
+            "t": t,
+            "position": drone.position,
+            "velocity": drone.velocity,
+            "ref_position": ctrl.reference.state[:, 0],
+            "ref_velocity": ctrl.reference.state[:, 1],
+            "marker": platform.marker_position(),
+            "marker_velocity": platform.velocity(),
+            "roll": drone.roll,
+            "pitch": drone.pitch,
+            "phase": list(LandingPhase).index(ctrl.phase),
+            "source": ctrl.source == "small",
+            "detected": seen,
+        }
         for key, value in record.items():
             log[key].append(np.array(value, copy=True))
         drone.step(force, dt, wind[k])
         platform.step(dt)
         on_roof = platform.on_roof(drone.position[:2])
         if drone.position[2] <= (sc.platform.height_m if on_roof else 0.0):
-            touchdown = {"t": t + dt, "on_roof": on_roof, "error": drone.position[:2] - platform.marker_position(),
-                         "vz": drone.velocity[2]}
+            touchdown = {
+                "t": t + dt,
+                "on_roof": on_roof,
+                "error": drone.position[:2] - platform.marker_position(),
+                "vz": drone.velocity[2],
+            }
             break
     arrays = {key: np.asarray(v) for key, v in log.items()}
     return LandingResult(sc, arrays, landing_metrics(arrays, touchdown, ctrl.reacquisitions))

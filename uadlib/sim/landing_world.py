@@ -94,8 +94,14 @@ class LandingSensorSpec:
 
 
 def detect_platform(
-    platform: Platform, drone_pos: np.ndarray, roll: float, pitch: float, camera: DownwardCamera,
-    sensors: LandingSensorSpec, t: float, rng: np.random.Generator,
+    platform: Platform,
+    drone_pos: np.ndarray,
+    roll: float,
+    pitch: float,
+    camera: DownwardCamera,
+    sensors: LandingSensorSpec,
+    t: float,
+    rng: np.random.Generator,
 ) -> dict:
     """Simulated detector output for one frame: {"large": box | None, "small": box | None}.
 

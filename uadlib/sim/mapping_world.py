@@ -47,7 +47,7 @@ def ray_box(origin: np.ndarray, dirs: np.ndarray, box: BoxObstacle) -> np.ndarra
     t2 = (np.asarray(box.hi) - origin) / d
     t_near = np.minimum(t1, t2).max(axis=1)
     t_far = np.maximum(t1, t2).min(axis=1)
-    hit = (t_far >= np.maximum(t_near, 0.0))
+    hit = t_far >= np.maximum(t_near, 0.0)
     return np.where(hit, np.maximum(t_near, 0.0), np.inf)
 
 

@@ -70,11 +70,9 @@ class MissionLog:
 def _detectors(cfg: MissionConfig) -> list[SourceDetector]:
     dets = []
     if cfg.use_vision:
-        dets.append(vision_detector(cfg.vision_depth_m, cfg.vision_resolution_m, cfg.fov_deg,
-                                    cfg.vision_roi_height_m))
+        dets.append(vision_detector(cfg.vision_depth_m, cfg.vision_resolution_m, cfg.fov_deg, cfg.vision_roi_height_m))
     if cfg.use_radar:
-        dets.append(radar_detector(cfg.radar_depth_m, cfg.radar_resolution_m, cfg.fov_deg,
-                                   cfg.radar_roi_height_m))
+        dets.append(radar_detector(cfg.radar_depth_m, cfg.radar_resolution_m, cfg.fov_deg, cfg.radar_roi_height_m))
     return dets
 
 
@@ -148,10 +146,15 @@ def run_mission(cfg: MissionConfig | None = None) -> MissionLog:
             log_occ.append(True)
             break
     return MissionLog(
-        time=np.asarray(log_t), position=np.asarray(log_p), phase=log_phase,
-        avoiding=np.asarray(log_avoid, dtype=bool), triggered_by=log_src,
-        in_occupied_voxel=np.asarray(log_occ, dtype=bool), collided=collided,
-        completed=planner.phase == "done", detectors=ods.detectors,
+        time=np.asarray(log_t),
+        position=np.asarray(log_p),
+        phase=log_phase,
+        avoiding=np.asarray(log_avoid, dtype=bool),
+        triggered_by=log_src,
+        in_occupied_voxel=np.asarray(log_occ, dtype=bool),
+        collided=collided,
+        completed=planner.phase == "done",
+        detectors=ods.detectors,
     )
 
 
@@ -168,6 +171,8 @@ def mission_variants(seed: int = 0) -> dict[str, MissionConfig]:
 def mission_summary(log: MissionLog, cfg: MissionConfig) -> str:
     """One line: collision, completion, highest altitude, triggering sensors, closest approach."""
     srcs = sorted({s for step in log.triggered_by for s in step})
-    return (f"collided={log.collided} completed={log.completed} "
-            f"max_alt={log.position[:, 2].max():.1f} m triggers={srcs} "
-            f"min_dist={cfg.building.distance(log.position).min():.2f} m")
+    return (
+        f"collided={log.collided} completed={log.completed} "
+        f"max_alt={log.position[:, 2].max():.1f} m triggers={srcs} "
+        f"min_dist={cfg.building.distance(log.position).min():.2f} m"
+    )

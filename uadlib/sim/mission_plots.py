@@ -18,14 +18,20 @@ def plot_missions(logs: dict[str, MissionLog], cfg: MissionConfig, path: str) ->
 
     b = cfg.building
     fig, (ax, ax_t) = plt.subplots(1, 2, figsize=(12, 4.4), gridspec_kw={"width_ratios": [3, 2]})
-    ax.add_patch(Rectangle((b.lo[1], b.lo[2]), b.hi[1] - b.lo[1], b.hi[2] - b.lo[2], color="0.8",
-                           label="building"))
+    ax.add_patch(Rectangle((b.lo[1], b.lo[2]), b.hi[1] - b.lo[1], b.hi[2] - b.lo[2], color="0.8", label="building"))
     first = next(iter(logs.values()))
     if "radar" in first.detectors:
         occ = first.detectors["radar"].vmap.occupied_centers()
         sel = np.abs(occ[:, 0]) < 2.0
-        ax.plot(occ[sel, 1], occ[sel, 2], "s", ms=3, color="tab:purple", alpha=0.35,
-                label="radar global map, |x| < 2 m (first run)")
+        ax.plot(
+            occ[sel, 1],
+            occ[sel, 2],
+            "s",
+            ms=3,
+            color="tab:purple",
+            alpha=0.35,
+            label="radar global map, |x| < 2 m (first run)",
+        )
     for (label, log), style in zip(logs.items(), ["-", "--", "-.", ":"]):
         p = log.position
         (line,) = ax.plot(p[:, 1], p[:, 2], style, lw=1.6, label=label)

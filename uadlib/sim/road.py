@@ -86,12 +86,18 @@ class RoadSimResult:
 
 def _truth_tracks(scenario: RoadScenario, t: float) -> list[TrackEstimate]:
     centres = scenario.obstacle_centres(t)[0]
-    return [TrackEstimate(i, centres[i], np.array([ob.speed, 0.0]), np.zeros((2, 2)))
-            for i, ob in enumerate(scenario.obstacles)]
+    return [
+        TrackEstimate(i, centres[i], np.array([ob.speed, 0.0]), np.zeros((2, 2)))
+        for i, ob in enumerate(scenario.obstacles)
+    ]
 
 
 def _with_blind_spot(
-    tracks: list[TrackEstimate], scenario: RoadScenario, t: float, ego: np.ndarray, sensor: StereoSensor,
+    tracks: list[TrackEstimate],
+    scenario: RoadScenario,
+    t: float,
+    ego: np.ndarray,
+    sensor: StereoSensor,
     max_range: float,
 ) -> list[TrackEstimate]:
     """Camera tracks, with the cars outside the camera's field of view (beside and behind the host)
@@ -163,13 +169,13 @@ def run_road_scenario(
         else:
             tracker.predict(cfg.control_dt if step else 0.0)
             centres = scenario.obstacle_centres(t)[0]
-            tracker.update(sensor.observe(ego, centres, ids), t,
-                           visible=partial(sensor.in_view, ego))
+            tracker.update(sensor.observe(ego, centres, ids), t, visible=partial(sensor.in_view, ego))
             tracks = _with_blind_spot(tracker.estimates(), scenario, t, ego, sensor, cfg.blind_spot_range)
         plan = local.plan(ego, tracks, t)
         t0 = time.perf_counter()
-        sol = mpc.solve(ego, plan.reference, u, _forecasts(tracks, ego, cfg, half),
-                        scenario.road.bounds, plan.reference_inputs)
+        sol = mpc.solve(
+            ego, plan.reference, u, _forecasts(tracks, ego, cfg, half), scenario.road.bounds, plan.reference_inputs
+        )
         solve_time += time.perf_counter() - t0
         failures += sol.status != "optimal"
         u = model.clip_input(sol.inputs[0], previous_steer=u[1], dt=cfg.control_dt)
@@ -182,10 +188,18 @@ def run_road_scenario(
     clearance = _clearance(scenario, model, np.array(fine_t), np.array(fine_states))
     t_arr = np.array(logs["t"])
     return RoadSimResult(
-        scenario=scenario, perception=label, t=t_arr, states=np.array(logs["x"]), inputs=np.array(logs["u"]),
-        target_lane=np.array(logs["lane"]), target_speed=np.array(logs["vt"]),
-        obstacle_centres=scenario.obstacle_centres(t_arr), clearance=clearance, qp_failures=failures,
-        solve_time=solve_time, params=cfg.params,
+        scenario=scenario,
+        perception=label,
+        t=t_arr,
+        states=np.array(logs["x"]),
+        inputs=np.array(logs["u"]),
+        target_lane=np.array(logs["lane"]),
+        target_speed=np.array(logs["vt"]),
+        obstacle_centres=scenario.obstacle_centres(t_arr),
+        clearance=clearance,
+        qp_failures=failures,
+        solve_time=solve_time,
+        params=cfg.params,
     )
 
 

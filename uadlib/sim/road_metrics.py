@@ -24,8 +24,9 @@ def rectangle_corners(centre: np.ndarray, heading: np.ndarray, length: float, wi
 
 def separation(corners_a: np.ndarray, corners_b: np.ndarray) -> np.ndarray:
     """Separating-axis gap (...) between rectangles: > 0 apart, <= 0 touching or overlapping."""
-    edges = np.concatenate([corners_a[..., 1:3, :] - corners_a[..., 0:2, :],
-                            corners_b[..., 1:3, :] - corners_b[..., 0:2, :]], axis=-2)
+    edges = np.concatenate(
+        [corners_a[..., 1:3, :] - corners_a[..., 0:2, :], corners_b[..., 1:3, :] - corners_b[..., 0:2, :]], axis=-2
+    )
     axes = np.stack([-edges[..., 1], edges[..., 0]], axis=-1)
     axes = axes / np.linalg.norm(axes, axis=-1, keepdims=True)
     pa = np.einsum("...ci,...ai->...ac", corners_a, axes)  # (..., 4 axes, 4 corners)

@@ -58,7 +58,6 @@ SENSOR_PRESETS = {
 }
 
 
-
 class StereoSensor:
     """Turns true obstacle centres into noisy world-frame detections for an ego pose."""
 
@@ -108,10 +107,12 @@ class StereoSensor:
         keep = np.isfinite(Z_meas)
         Z_meas, u_meas, ids = Z_meas[keep], u_meas[keep], ids[keep]
         X_meas = (u_meas - cx) * Z_meas / c.focal_px
-        world = np.column_stack([
-            cam[0] + Z_meas * cos + X_meas * sin,
-            cam[1] + Z_meas * sin - X_meas * cos,
-        ])
+        world = np.column_stack(
+            [
+                cam[0] + Z_meas * cos + X_meas * sin,
+                cam[1] + Z_meas * sin - X_meas * cos,
+            ]
+        )
         return ObstacleDetections(ids, world, self._covariance(Z_meas, X_meas, psi))
 
     def _covariance(self, Z: np.ndarray, X: np.ndarray, psi: float) -> np.ndarray:

@@ -66,6 +66,8 @@ def paper_road_scenario(speed_kmh: float = 50.0, duration: float | None = None) 
         ObstacleVehicle(x0=16.0 * v, lane=0, speed=0.5 * v),
     )
     return RoadScenario(
-        name=f"{speed_kmh:g} km/h", cruise_speed=v, duration=duration if duration is not None else 40.0,
+        name=f"{speed_kmh:g} km/h",
+        cruise_speed=v,
+        duration=duration if duration is not None else 40.0,
         obstacles=obstacles,
     )

@@ -142,9 +142,7 @@ def look_at_board_poses(
     return poses
 
 
-def project_board(
-    spec: ChessboardSpec, K: np.ndarray, D: np.ndarray, rvec: np.ndarray, tvec: np.ndarray
-) -> np.ndarray:
+def project_board(spec: ChessboardSpec, K: np.ndarray, D: np.ndarray, rvec: np.ndarray, tvec: np.ndarray) -> np.ndarray:
     """True pixel positions (N, 2) of the inner corners, through the same lens model."""
     pts, _ = cv2.projectPoints(spec.object_points().astype(np.float64), rvec, tvec, K, D)
     return pts.reshape(-1, 2)
@@ -210,8 +208,10 @@ def render_rectified_pair(
             X = cam_x + (u - cx) * surface.z / focal_px
             Y = (v - cy) * surface.z / focal_px
             hit = (
-                (X >= surface.x_range[0]) & (X <= surface.x_range[1])
-                & (Y >= surface.y_range[0]) & (Y <= surface.y_range[1])
+                (X >= surface.x_range[0])
+                & (X <= surface.x_range[1])
+                & (Y >= surface.y_range[0])
+                & (Y <= surface.y_range[1])
                 & (surface.z < depth)
             )
             mx = (X * px_per_m + tex.shape[1] / 2).astype(np.float32)

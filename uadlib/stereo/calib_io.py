@@ -29,8 +29,15 @@ from uadlib.stereo.calibration import StereoCalibration
 FORMAT_NAME = "uadlib-stereo-calibration"
 FORMAT_VERSION = 1
 _MATRICES = {
-    "K1": (3, 3), "K2": (3, 3), "R": (3, 3), "R1": (3, 3), "R2": (3, 3),
-    "P1": (3, 4), "P2": (3, 4), "Q": (4, 4), "T": (3,),
+    "K1": (3, 3),
+    "K2": (3, 3),
+    "R": (3, 3),
+    "R1": (3, 3),
+    "R2": (3, 3),
+    "P1": (3, 4),
+    "P2": (3, 4),
+    "Q": (4, 4),
+    "T": (3,),
 }
 _DIST_LENGTHS = (4, 5, 8, 12, 14)  # the distortion vector lengths OpenCV accepts
 _ERROR_KEYS = ("left", "right", "stereo")
@@ -132,9 +139,23 @@ def calibration_from_dict(data: Any, path: str | os.PathLike = "<dict>") -> Ster
         _check_rotation(arrays[key], key, path)
     err = _errors(data.get("reprojection_error", {}), path)
     a = arrays
-    return StereoCalibration(image_size=size, K1=a["K1"], D1=a["D1"], K2=a["K2"], D2=a["D2"], R=a["R"], T=a["T"],
-                             R1=a["R1"], R2=a["R2"], P1=a["P1"], P2=a["P2"], Q=a["Q"], rms_left=err["rms_left"],
-                             rms_right=err["rms_right"], rms_stereo=err["rms_stereo"])
+    return StereoCalibration(
+        image_size=size,
+        K1=a["K1"],
+        D1=a["D1"],
+        K2=a["K2"],
+        D2=a["D2"],
+        R=a["R"],
+        T=a["T"],
+        R1=a["R1"],
+        R2=a["R2"],
+        P1=a["P1"],
+        P2=a["P2"],
+        Q=a["Q"],
+        rms_left=err["rms_left"],
+        rms_right=err["rms_right"],
+        rms_stereo=err["rms_stereo"],
+    )
 
 
 def _image_size(value: Any, path: str | os.PathLike) -> tuple[int, int]:

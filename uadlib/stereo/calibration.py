@@ -132,8 +132,12 @@ def calibrate_camera(
         obj, pts, tuple(image_size), None, None, flags=flags
     )
     return CameraCalibration(
-        K=K, D=D.ravel(), rms=float(rms), per_view_errors=per_view.ravel(),
-        rvecs=[r.ravel() for r in rvecs], tvecs=[t.ravel() for t in tvecs],
+        K=K,
+        D=D.ravel(),
+        rms=float(rms),
+        per_view_errors=per_view.ravel(),
+        rvecs=[r.ravel() for r in rvecs],
+        tvecs=[t.ravel() for t in tvecs],
     )
 
 
@@ -177,12 +181,29 @@ def calibrate_stereo(
     obj = [spec.object_points()] * len(lp)
     criteria = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 200, 1e-10)
     rms, _, _, _, _, R, T, _, _ = cv2.stereoCalibrate(
-        obj, lp, rp, left.K, left.D, right.K, right.D, tuple(image_size),
-        flags=cv2.CALIB_FIX_INTRINSIC, criteria=criteria,
+        obj,
+        lp,
+        rp,
+        left.K,
+        left.D,
+        right.K,
+        right.D,
+        tuple(image_size),
+        flags=cv2.CALIB_FIX_INTRINSIC,
+        criteria=criteria,
     )
     return rectify(
-        image_size, left.K, left.D, right.K, right.D, R, T.ravel(), alpha=alpha,
-        rms_left=left.rms, rms_right=right.rms, rms_stereo=float(rms),
+        image_size,
+        left.K,
+        left.D,
+        right.K,
+        right.D,
+        R,
+        T.ravel(),
+        alpha=alpha,
+        rms_left=left.rms,
+        rms_right=right.rms,
+        rms_stereo=float(rms),
     )
 
 
@@ -202,13 +223,28 @@ def rectify(
     Extra keyword arguments ``rms_left``, ``rms_right``, ``rms_stereo`` are stored as they are.
     """
     R1, R2, P1, P2, Q, _, _ = cv2.stereoRectify(
-        K1, D1, K2, D2, tuple(image_size), R, np.asarray(T, np.float64).reshape(3, 1),
-        flags=cv2.CALIB_ZERO_DISPARITY, alpha=alpha,
+        K1,
+        D1,
+        K2,
+        D2,
+        tuple(image_size),
+        R,
+        np.asarray(T, np.float64).reshape(3, 1),
+        flags=cv2.CALIB_ZERO_DISPARITY,
+        alpha=alpha,
     )
     return StereoCalibration(
         image_size=(int(image_size[0]), int(image_size[1])),
-        K1=np.asarray(K1, np.float64), D1=np.asarray(D1, np.float64).ravel(),
-        K2=np.asarray(K2, np.float64), D2=np.asarray(D2, np.float64).ravel(),
-        R=np.asarray(R, np.float64), T=np.asarray(T, np.float64).ravel(),
-        R1=R1, R2=R2, P1=P1, P2=P2, Q=Q, **errors,
+        K1=np.asarray(K1, np.float64),
+        D1=np.asarray(D1, np.float64).ravel(),
+        K2=np.asarray(K2, np.float64),
+        D2=np.asarray(D2, np.float64).ravel(),
+        R=np.asarray(R, np.float64),
+        T=np.asarray(T, np.float64).ravel(),
+        R1=R1,
+        R2=R2,
+        P1=P1,
+        P2=P2,
+        Q=Q,
+        **errors,
     )

@@ -77,16 +77,21 @@ class SGBMConfig:
         """Build the OpenCV matcher for images with ``channels`` channels."""
         p1, p2 = self.penalties(channels)
         return cv2.StereoSGBM.create(
-            minDisparity=self.min_disparity, numDisparities=self.num_disparities, blockSize=self.block_size,
-            P1=p1, P2=p2, disp12MaxDiff=self.disp12_max_diff, preFilterCap=self.pre_filter_cap,
-            uniquenessRatio=self.uniqueness_ratio, speckleWindowSize=self.speckle_window_size,
-            speckleRange=self.speckle_range, mode=_MODES[self.mode],
+            minDisparity=self.min_disparity,
+            numDisparities=self.num_disparities,
+            blockSize=self.block_size,
+            P1=p1,
+            P2=p2,
+            disp12MaxDiff=self.disp12_max_diff,
+            preFilterCap=self.pre_filter_cap,
+            uniquenessRatio=self.uniqueness_ratio,
+            speckleWindowSize=self.speckle_window_size,
+            speckleRange=self.speckle_range,
+            mode=_MODES[self.mode],
         )
 
 
-def compute_disparity(
-    left: np.ndarray, right: np.ndarray, config: SGBMConfig | None = None
-) -> np.ndarray:
+def compute_disparity(left: np.ndarray, right: np.ndarray, config: SGBMConfig | None = None) -> np.ndarray:
     """Disparity of a rectified pair in pixels, float32 (H, W), NaN where SGBM found no match.
 
     SGBM returns fixed-point disparities (1/16 px); values below ``min_disparity`` mark pixels that failed

@@ -13,8 +13,24 @@ from .mosaic import mosaic4
 from .photometric import augment_hsv, flip_lr, flip_ud, mixup_images
 
 __all__ = [
-    "DEFAULT_AUG", "MAX_ASPECT", "MIN_AREA_RATIO", "MIN_BOX_SIDE", "MIN_OBB_VISIBLE", "PAD_VALUE",
-    "apply_affine", "augment_hsv", "crop_boxes", "flip_lr", "flip_ud", "letterbox", "merge_hyp",
-    "mixup_images", "mosaic4", "random_affine", "random_affine_matrix", "rect_shapes",
-    "resize_long_side", "warp_image",
+    "DEFAULT_AUG",
+    "MAX_ASPECT",
+    "MIN_AREA_RATIO",
+    "MIN_BOX_SIDE",
+    "MIN_OBB_VISIBLE",
+    "PAD_VALUE",
+    "apply_affine",
+    "augment_hsv",
+    "crop_boxes",
+    "flip_lr",
+    "flip_ud",
+    "letterbox",
+    "merge_hyp",
+    "mixup_images",
+    "mosaic4",
+    "random_affine",
+    "random_affine_matrix",
+    "rect_shapes",
+    "resize_long_side",
+    "warp_image",
 ]

@@ -54,8 +54,7 @@ def warp_image(img: np.ndarray, matrix: np.ndarray, out_shape: tuple[int, int]) 
     """
     m = matrix.astype(np.float64).copy()
     m[:, 2] += m[:, :2] @ np.array([0.5, 0.5]) - 0.5
-    return cv2.warpAffine(img, m, (out_shape[1], out_shape[0]), flags=cv2.INTER_LINEAR,
-                          borderValue=(PAD_VALUE,) * 3)
+    return cv2.warpAffine(img, m, (out_shape[1], out_shape[0]), flags=cv2.INTER_LINEAR, borderValue=(PAD_VALUE,) * 3)
 
 
 def apply_affine(corners: np.ndarray, matrix: np.ndarray) -> np.ndarray:

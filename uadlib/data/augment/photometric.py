@@ -8,8 +8,9 @@ import numpy as np
 _RAMP = np.arange(256, dtype=np.float32)
 
 
-def augment_hsv(img: np.ndarray, rng: np.random.Generator, hgain: float = 0.015, sgain: float = 0.7,
-                vgain: float = 0.4) -> np.ndarray:
+def augment_hsv(
+    img: np.ndarray, rng: np.random.Generator, hgain: float = 0.015, sgain: float = 0.7, vgain: float = 0.4
+) -> np.ndarray:
     """Random hue rotation and saturation / value gains, applied through per-channel lookup tables.
 
     Hue moves by ``U(-hgain, hgain)`` of the full circle (OpenCV stores hue as 0..179);

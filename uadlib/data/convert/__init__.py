@@ -20,7 +20,18 @@ from .kitti import KITTI_NAMES, VISDRONE_NAMES, convert_kitti, convert_visdrone
 from .voc import convert_voc, read_voc_xml
 
 __all__ = [
-    "Annotation", "DOTA_V1_NAMES", "KITTI_NAMES", "Object", "VISDRONE_NAMES", "convert_coco", "convert_dota",
-    "convert_kitti", "convert_visdrone", "convert_voc", "read_coco_json", "read_dota_txt", "read_voc_xml",
+    "Annotation",
+    "DOTA_V1_NAMES",
+    "KITTI_NAMES",
+    "Object",
+    "VISDRONE_NAMES",
+    "convert_coco",
+    "convert_dota",
+    "convert_kitti",
+    "convert_visdrone",
+    "convert_voc",
+    "read_coco_json",
+    "read_dota_txt",
+    "read_voc_xml",
     "write_yolo_dataset",
 ]

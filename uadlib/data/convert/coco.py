@@ -38,9 +38,13 @@ def read_coco_json(json_file: str | Path, images_dir: str | Path) -> tuple[list[
     return list(anns.values()), [cats[k] for k in sorted(cats)]
 
 
-def convert_coco(out_dir: str | Path, splits: Mapping[str, tuple[str | Path, str | Path]],
-                 names: list[str] | None = None, class_map: Mapping[str, str | None] | None = None,
-                 image_mode: str = "copy") -> Path:
+def convert_coco(
+    out_dir: str | Path,
+    splits: Mapping[str, tuple[str | Path, str | Path]],
+    names: list[str] | None = None,
+    class_map: Mapping[str, str | None] | None = None,
+    image_mode: str = "copy",
+) -> Path:
     """Convert COCO splits ``{split: (annotation_json, images_dir)}`` to a YOLO dataset.
 
     ``names`` defaults to the first file's categories (in id order, mapped through

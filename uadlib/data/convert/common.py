@@ -58,8 +58,9 @@ def _geometry(obj: Object, task: str, w: int, h: int) -> list[float] | None:
     return (corners / [w, h]).ravel().tolist()
 
 
-def resolve_names(splits: Mapping[str, list[Annotation]], names: list[str] | None,
-                  class_map: Mapping[str, str | None] | None) -> tuple[list[str], Mapping[str, str | None]]:
+def resolve_names(
+    splits: Mapping[str, list[Annotation]], names: list[str] | None, class_map: Mapping[str, str | None] | None
+) -> tuple[list[str], Mapping[str, str | None]]:
     """Final class list: ``names`` as given, else every (mapped) name found, sorted."""
     class_map = dict(class_map or {})
     if names is not None:
@@ -79,9 +80,14 @@ def _put_image(src: Path, dst: Path, mode: str) -> None:
         raise ValueError(f"image_mode must be 'copy' or 'symlink', got {mode!r}")
 
 
-def write_yolo_dataset(out_dir: str | Path, splits: Mapping[str, list[Annotation]], task: str = "detect",
-                       names: list[str] | None = None, class_map: Mapping[str, str | None] | None = None,
-                       image_mode: str = "copy") -> Path:
+def write_yolo_dataset(
+    out_dir: str | Path,
+    splits: Mapping[str, list[Annotation]],
+    task: str = "detect",
+    names: list[str] | None = None,
+    class_map: Mapping[str, str | None] | None = None,
+    image_mode: str = "copy",
+) -> Path:
     """Write labels, images and ``data.yaml``; returns the YAML's path.
 
     Args:

@@ -15,9 +15,21 @@ from ..labels import IMAGE_SUFFIXES
 from .common import Annotation, Object, image_size, write_yolo_dataset
 
 DOTA_V1_NAMES = [
-    "plane", "ship", "storage-tank", "baseball-diamond", "tennis-court", "basketball-court",
-    "ground-track-field", "harbor", "bridge", "large-vehicle", "small-vehicle", "helicopter",
-    "roundabout", "soccer-ball-field", "swimming-pool",
+    "plane",
+    "ship",
+    "storage-tank",
+    "baseball-diamond",
+    "tennis-court",
+    "basketball-court",
+    "ground-track-field",
+    "harbor",
+    "bridge",
+    "large-vehicle",
+    "small-vehicle",
+    "helicopter",
+    "roundabout",
+    "soccer-ball-field",
+    "swimming-pool",
 ]
 
 
@@ -50,9 +62,15 @@ def _image_for(label_file: Path, images_dir: Path) -> Path:
     raise FileNotFoundError(f"{label_file}: no image {label_file.stem}.* in {images_dir}")
 
 
-def convert_dota(dota_root: str | Path, out_dir: str | Path, names: list[str] | None = None,
-                 splits: Sequence[str] = ("train", "val"), skip_difficult: bool = False,
-                 class_map: Mapping[str, str | None] | None = None, image_mode: str = "copy") -> Path:
+def convert_dota(
+    dota_root: str | Path,
+    out_dir: str | Path,
+    names: list[str] | None = None,
+    splits: Sequence[str] = ("train", "val"),
+    skip_difficult: bool = False,
+    class_map: Mapping[str, str | None] | None = None,
+    image_mode: str = "copy",
+) -> Path:
     """Convert a DOTA-layout folder to a YOLO-OBB dataset; returns the ``data.yaml`` path.
 
     ``names`` defaults to every class found (sorted); pass :data:`DOTA_V1_NAMES` for the

@@ -20,8 +20,18 @@ from ..labels import IMAGE_SUFFIXES
 from .common import Annotation, Object, image_size, write_yolo_dataset
 
 KITTI_NAMES = ["Car", "Van", "Truck", "Pedestrian", "Person_sitting", "Cyclist", "Tram", "Misc"]
-VISDRONE_NAMES = ["pedestrian", "people", "bicycle", "car", "van", "truck", "tricycle", "awning-tricycle",
-                  "bus", "motor"]
+VISDRONE_NAMES = [
+    "pedestrian",
+    "people",
+    "bicycle",
+    "car",
+    "van",
+    "truck",
+    "tricycle",
+    "awning-tricycle",
+    "bus",
+    "motor",
+]
 
 
 def _image_for(stem: str, images_dir: Path) -> Path:
@@ -45,9 +55,15 @@ def read_kitti_txt(label_file: str | Path, image: str | Path) -> Annotation:
     return ann
 
 
-def convert_kitti(kitti_root: str | Path, out_dir: str | Path, names: list[str] | None = None,
-                  val_fraction: float = 0.2, seed: int = 0, class_map: Mapping[str, str | None] | None = None,
-                  image_mode: str = "copy") -> Path:
+def convert_kitti(
+    kitti_root: str | Path,
+    out_dir: str | Path,
+    names: list[str] | None = None,
+    val_fraction: float = 0.2,
+    seed: int = 0,
+    class_map: Mapping[str, str | None] | None = None,
+    image_mode: str = "copy",
+) -> Path:
     """Convert KITTI ``training/`` to a YOLO dataset with a seeded random train / val split.
 
     ``names`` defaults to :data:`KITTI_NAMES`; returns the ``data.yaml`` path.
@@ -80,8 +96,13 @@ def read_visdrone_txt(label_file: str | Path, image: str | Path) -> Annotation:
     return ann
 
 
-def convert_visdrone(splits: Mapping[str, str | Path], out_dir: str | Path, names: list[str] | None = None,
-                     class_map: Mapping[str, str | None] | None = None, image_mode: str = "copy") -> Path:
+def convert_visdrone(
+    splits: Mapping[str, str | Path],
+    out_dir: str | Path,
+    names: list[str] | None = None,
+    class_map: Mapping[str, str | None] | None = None,
+    image_mode: str = "copy",
+) -> Path:
     """Convert VisDrone-DET folders ``{split: folder with images/ and annotations/}`` to YOLO."""
     parsed = {}
     for split, folder in splits.items():

@@ -62,8 +62,9 @@ def _object(obj, file: Path, one_based: bool) -> Object | None:
     return None
 
 
-def read_voc_xml(xml_file: str | Path, images_dir: str | Path, skip_difficult: bool = False,
-                 one_based: bool = True) -> Annotation:
+def read_voc_xml(
+    xml_file: str | Path, images_dir: str | Path, skip_difficult: bool = False, one_based: bool = True
+) -> Annotation:
     """Parse one VOC-style XML file into an :class:`Annotation` (image found in ``images_dir``)."""
     xml_file, images_dir = Path(xml_file), Path(images_dir)
     try:
@@ -89,11 +90,19 @@ def read_voc_xml(xml_file: str | Path, images_dir: str | Path, skip_difficult: b
     return Annotation(image, w, h, objects)
 
 
-def convert_voc(voc_root: str | Path, out_dir: str | Path, task: str = "detect", names: list[str] | None = None,
-                splits: Mapping[str, Sequence[str]] | str | None = None,
-                class_map: Mapping[str, str | None] | None = None,
-                skip_difficult: bool = False, one_based: bool = True, image_mode: str = "copy",
-                annotations: str = "Annotations", images: str = "JPEGImages") -> Path:
+def convert_voc(
+    voc_root: str | Path,
+    out_dir: str | Path,
+    task: str = "detect",
+    names: list[str] | None = None,
+    splits: Mapping[str, Sequence[str]] | str | None = None,
+    class_map: Mapping[str, str | None] | None = None,
+    skip_difficult: bool = False,
+    one_based: bool = True,
+    image_mode: str = "copy",
+    annotations: str = "Annotations",
+    images: str = "JPEGImages",
+) -> Path:
     """Convert a VOC-layout folder (``Annotations/*.xml``, ``JPEGImages/``) to a YOLO dataset.
 
     Args:
@@ -115,8 +124,11 @@ def convert_voc(voc_root: str | Path, out_dir: str | Path, task: str = "detect",
         splits = {splits: sorted(p.stem for p in ann_dir.glob("*.xml"))}
     if splits is None:
         sets = voc_root / "ImageSets" / "Main"
-        splits = {s: (sets / f"{s}.txt").read_text().split() for s in ("train", "val", "test")
-                  if (sets / f"{s}.txt").is_file()}
+        splits = {
+            s: (sets / f"{s}.txt").read_text().split()
+            for s in ("train", "val", "test")
+            if (sets / f"{s}.txt").is_file()
+        }
         if not splits:
             splits = {"train": sorted(p.stem for p in ann_dir.glob("*.xml"))}
     parsed = {

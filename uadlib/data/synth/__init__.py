@@ -35,6 +35,13 @@ def default_dataset(kind: str = "uad", root: str | Path | None = None, **kwargs:
 
 
 __all__ = [
-    "LANDING_NAMES", "UAD_NAMES", "default_dataset", "default_root", "ensure_synth_dataset", "landing_scene",
-    "make_landing_dataset", "make_uad_dataset", "uad_scene",
+    "LANDING_NAMES",
+    "UAD_NAMES",
+    "default_dataset",
+    "default_root",
+    "ensure_synth_dataset",
+    "landing_scene",
+    "make_landing_dataset",
+    "make_uad_dataset",
+    "uad_scene",
 ]

@@ -111,6 +111,7 @@ class Painter:
 
     def shade_ellipse(self, centre, axes, factor: float) -> None:
         """Darken an elliptical area of the image (contact shadows); the id map is untouched."""
+
         def draw(mask, origin):
             c = (int(round((centre[0] - origin[0]) * _ONE)), int(round((centre[1] - origin[1]) * _ONE)))
             a = tuple(max(1, int(round(v * _ONE))) for v in axes)
@@ -128,8 +129,9 @@ class Painter:
 
         self._shade(lo[0], lo[1], hi[0], hi[1], draw, factor)
 
-    def quad_strip(self, x0: float, y0: float, x1: float, y1: float, w0: float, w1: float, colour,
-                   inst: int = 0) -> None:
+    def quad_strip(
+        self, x0: float, y0: float, x1: float, y1: float, w0: float, w1: float, colour, inst: int = 0
+    ) -> None:
         """A tapered bar from (x0, y0) (width w0) to (x1, y1) (width w1): trunks, poles, limbs."""
         d = np.array([x1 - x0, y1 - y0], np.float64)
         n = np.array([-d[1], d[0]]) / (np.hypot(*d) + 1e-9)
@@ -144,7 +146,7 @@ def instance_boxes(idmap: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
     count 0 (and a meaningless box).
     """
     h, w = idmap.shape
-    counts = np.bincount(idmap.ravel(), minlength=n + 1)[1:n + 1]
+    counts = np.bincount(idmap.ravel(), minlength=n + 1)[1 : n + 1]
     cols = np.zeros((n + 1, w), bool)
     rows = np.zeros((n + 1, h), bool)
     ys, xs = np.nonzero(idmap)
@@ -169,8 +171,7 @@ def motion_blur(img: np.ndarray, length: int, angle_deg: float) -> np.ndarray:
     return cv2.filter2D(img, -1, k, borderType=cv2.BORDER_REFLECT)
 
 
-def finish(img: np.ndarray, rng: np.random.Generator, noise_sigma: float,
-           gain: np.ndarray | None = None) -> np.ndarray:
+def finish(img: np.ndarray, rng: np.random.Generator, noise_sigma: float, gain: np.ndarray | None = None) -> np.ndarray:
     """uint8 image -> uint8 image times a per-pixel ``gain`` (h, w) plus sensor noise.
 
     The noise is one zero-mean uniform plane of standard deviation ``noise_sigma`` grey levels

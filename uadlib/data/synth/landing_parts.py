@@ -27,8 +27,16 @@ def rect(x0: float, y0: float, x1: float, y1: float) -> list[tuple[float, float]
 def chamfered(length: float, width: float, cut: float) -> list[tuple[float, float]]:
     """A centred length x width rectangle with its corners cut by ``cut`` (a car body outline)."""
     a, b = length / 2, width / 2
-    return [(a - cut, -b), (a, -b + cut), (a, b - cut), (a - cut, b), (-a + cut, b), (-a, b - cut),
-            (-a, -b + cut), (-a + cut, -b)]
+    return [
+        (a - cut, -b),
+        (a, -b + cut),
+        (a, b - cut),
+        (a - cut, b),
+        (-a + cut, b),
+        (-a, b - cut),
+        (-a, -b + cut),
+        (-a + cut, -b),
+    ]
 
 
 def ground(rng: np.random.Generator, h: int, w: int, m: float) -> np.ndarray:
@@ -75,8 +83,9 @@ def clutter(rng: np.random.Generator, p: Painter, h: int, w: int, m: float) -> N
             r = rng.uniform(1.5, 4.0) * m
             for _ in range(6):
                 d = rng.uniform(0, 0.5 * r, 2)
-                p.ellipse((x + d[0], y + d[1]), (r * 0.6, r * 0.55), rng.uniform(0, 180),
-                          scaled(col, rng.uniform(0.8, 1.2)))
+                p.ellipse(
+                    (x + d[0], y + d[1]), (r * 0.6, r * 0.55), rng.uniform(0, 180), scaled(col, rng.uniform(0.8, 1.2))
+                )
         elif kind == 1:  # manhole / stain
             p.ellipse((x, y), (rng.uniform(0.3, 1.5) * m,) * 2, 0, scaled(random_colour(rng, (0, 0.3), (0.1, 0.6)), 1))
         else:  # a building's or tree's cast shadow
@@ -84,8 +93,19 @@ def clutter(rng: np.random.Generator, p: Painter, h: int, w: int, m: float) -> N
             p.shade_poly(pts, rng.uniform(0.5, 0.8))
 
 
-def draw_vehicle(rng: np.random.Generator, p: Painter, cx: float, cy: float, heading: float, m: float,
-                 length: float, width: float, kind: int, sun: np.ndarray, shadow: float) -> None:
+def draw_vehicle(
+    rng: np.random.Generator,
+    p: Painter,
+    cx: float,
+    cy: float,
+    heading: float,
+    m: float,
+    length: float,
+    width: float,
+    kind: int,
+    sun: np.ndarray,
+    shadow: float,
+) -> None:
     """Car (0), pickup (1) or van / truck (2) seen from above, with its cast shadow.
 
     ``sun`` is the shadow's offset in metres and ``shadow`` the brightness left inside it.
@@ -97,8 +117,16 @@ def draw_vehicle(rng: np.random.Generator, p: Painter, cx: float, cy: float, hea
     a, b = length / 2, width / 2
     p.poly(place(body, cx, cy, heading, m), scaled(body_c, 1.0))
     if kind == 0:
-        p.poly(place([(0.3 * a, -0.85 * b), (0.55 * a, -0.75 * b), (0.55 * a, 0.75 * b), (0.3 * a, 0.85 * b)],
-                     cx, cy, heading, m), glass)  # windscreen
+        p.poly(
+            place(
+                [(0.3 * a, -0.85 * b), (0.55 * a, -0.75 * b), (0.55 * a, 0.75 * b), (0.3 * a, 0.85 * b)],
+                cx,
+                cy,
+                heading,
+                m,
+            ),
+            glass,
+        )  # windscreen
         p.poly(place(rect(-0.45 * a, -0.8 * b, 0.3 * a, 0.8 * b), cx, cy, heading, m), scaled(body_c, 0.9))
         p.poly(place(rect(-0.62 * a, -0.75 * b, -0.45 * a, 0.75 * b), cx, cy, heading, m), glass)
     elif kind == 1:
@@ -116,8 +144,9 @@ def _square(half: float, off=(0.0, 0.0)) -> list[tuple[float, float]]:
     return rect(off[0] - half, off[1] - half, off[0] + half, off[1] + half)
 
 
-def draw_board(rng: np.random.Generator, p: Painter, cx: float, cy: float, heading: float, m: float,
-               design: int, ink, paper) -> None:
+def draw_board(
+    rng: np.random.Generator, p: Painter, cx: float, cy: float, heading: float, m: float, design: int, ink, paper
+) -> None:
     """A 1 m board carrying a 0.5 m pattern. Design 0 is the landing mark; 1-4 are decoys.
 
     The mark: a white square with a black frame, a black inner square holding a small white

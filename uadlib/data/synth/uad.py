@@ -52,13 +52,13 @@ def _light_and_camera(rng: np.random.Generator, img: np.ndarray, idmap: np.ndarr
     """Exposure and colour cast, camera roll and shake, blur, object surface texture and noise."""
     gain, gamma = rng.uniform(0.6, 1.3), rng.uniform(0.7, 1.4)
     ramp = np.arange(256, dtype=np.float32) / 255
-    luts = [np.clip(255 * (ramp ** gamma) * gain * rng.uniform(0.85, 1.15), 0, 255).astype(np.uint8)
-            for _ in range(3)]
+    luts = [np.clip(255 * (ramp**gamma) * gain * rng.uniform(0.85, 1.15), 0, 255).astype(np.uint8) for _ in range(3)]
     img = cv2.merge([cv2.LUT(c, lut) for c, lut in zip(cv2.split(img), luts)])
     h, w = idmap.shape
     if rng.random() < 0.5:  # UAV roll and shake: rotate about a point near the centre, zoomed to fill
-        m = cv2.getRotationMatrix2D((w / 2 + rng.uniform(-0.05, 0.05) * w, h / 2 + rng.uniform(-0.05, 0.05) * h),
-                                    rng.uniform(-8, 8), 1.16)
+        m = cv2.getRotationMatrix2D(
+            (w / 2 + rng.uniform(-0.05, 0.05) * w, h / 2 + rng.uniform(-0.05, 0.05) * h), rng.uniform(-8, 8), 1.16
+        )
         img = cv2.warpAffine(img, m, (w, h), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT_101)
         idmap = cv2.warpAffine(idmap, m, (w, h), flags=cv2.INTER_NEAREST, borderValue=0)
     if rng.random() < 0.3:
@@ -117,7 +117,8 @@ def uad_scene(
     keep = (counts >= 6) & (counts >= MIN_VISIBLE * np.maximum(full, 1)) & (bw >= 2) & (bh >= 3)
     labels_cls = np.zeros(n) if merge_classes else cls[order].astype(np.float64)
     b = boxes[keep].astype(np.float64)
-    xywh = np.stack(((b[:, 0] + b[:, 2]) / 2 / w, (b[:, 1] + b[:, 3]) / 2 / h,
-                     (b[:, 2] - b[:, 0]) / w, (b[:, 3] - b[:, 1]) / h), 1)
+    xywh = np.stack(
+        ((b[:, 0] + b[:, 2]) / 2 / w, (b[:, 1] + b[:, 3]) / 2 / h, (b[:, 2] - b[:, 0]) / w, (b[:, 3] - b[:, 1]) / h), 1
+    )
     labels = np.concatenate((labels_cls[keep, None], xywh), 1).astype(np.float32)
     return img, labels

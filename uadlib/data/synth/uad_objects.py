@@ -41,8 +41,9 @@ def draw_pole(p: Painter, rng: np.random.Generator, inst: int, x: float, row: fl
     col = random_colour(rng, (0.0, 0.7), (0.2, 0.95))
     p.quad_strip(x, row, xt, top, wb, wb * 0.7, st.c(col), inst)
     if wb > 3:  # cylindrical shading: a lit strip on the sun side
-        p.quad_strip(x + st.side * wb * 0.22, row, xt + st.side * wb * 0.16, top, wb * 0.3, wb * 0.2,
-                     st.c(col, 1.35), inst)
+        p.quad_strip(
+            x + st.side * wb * 0.22, row, xt + st.side * wb * 0.16, top, wb * 0.3, wb * 0.2, st.c(col, 1.35), inst
+        )
     kind = rng.integers(4)
     thick = max(1.0, 0.12 * m)
     if kind == 1:  # utility pole: one or two cross-arms with insulators
@@ -61,8 +62,11 @@ def draw_pole(p: Painter, rng: np.random.Generator, inst: int, x: float, row: fl
         pw, ph = rng.uniform(0.5, 1.0) * m, rng.uniform(0.4, 0.9) * m
         yc = row - rng.uniform(2.0, 3.0) * m
         xc = x + (xt - x) * (row - yc) / height
-        p.poly([(xc - pw / 2, yc - ph), (xc + pw / 2, yc - ph), (xc + pw / 2, yc), (xc - pw / 2, yc)],
-               st.c(random_colour(rng)), inst)
+        p.poly(
+            [(xc - pw / 2, yc - ph), (xc + pw / 2, yc - ph), (xc + pw / 2, yc), (xc - pw / 2, yc)],
+            st.c(random_colour(rng)),
+            inst,
+        )
 
 
 def _crown_blobs(p, rng, inst, cx, cy, r, col, st):
@@ -135,14 +139,28 @@ def draw_car(p: Painter, rng: np.random.Generator, inst: int, x: float, row: flo
     if view == 1:  # front / back: a box, windscreen, lights, tyres under the corners
         x0, x1 = x - width / 2, x + width / 2
         for tx in (x0 + 0.04 * width, x1 - 0.16 * width):
-            p.poly([(tx, row), (tx + 0.12 * width, row), (tx + 0.12 * width, row - r), (tx, row - r)],
-                   st.c(np.array([30, 30, 30], np.float32)), inst)
+            p.poly(
+                [(tx, row), (tx + 0.12 * width, row), (tx + 0.12 * width, row - r), (tx, row - r)],
+                st.c(np.array([30, 30, 30], np.float32)),
+                inst,
+            )
         p.poly([(x0, row - 0.6 * r), (x1, row - 0.6 * r), (x1, belt), (x0, belt)], st.c(body_c), inst)
         inset = width * rng.uniform(0.06, 0.14)
-        p.poly([(x0 + inset * 0.3, belt), (x1 - inset * 0.3, belt), (x1 - inset, row - hc), (x0 + inset, row - hc)],
-               st.c(body_c, 0.95), inst)
-        p.poly([(x0 + inset * 0.6, belt - 0.05 * hc), (x1 - inset * 0.6, belt - 0.05 * hc),
-                (x1 - inset * 1.2, row - hc * 0.93), (x0 + inset * 1.2, row - hc * 0.93)], st.c(glass_c), inst)
+        p.poly(
+            [(x0 + inset * 0.3, belt), (x1 - inset * 0.3, belt), (x1 - inset, row - hc), (x0 + inset, row - hc)],
+            st.c(body_c, 0.95),
+            inst,
+        )
+        p.poly(
+            [
+                (x0 + inset * 0.6, belt - 0.05 * hc),
+                (x1 - inset * 0.6, belt - 0.05 * hc),
+                (x1 - inset * 1.2, row - hc * 0.93),
+                (x0 + inset * 1.2, row - hc * 0.93),
+            ],
+            st.c(glass_c),
+            inst,
+        )
         lamp = random_colour(rng, (0.0, 0.6), (0.6, 1.0))
         for lx in (x0 + 0.12 * width, x1 - 0.12 * width):
             p.ellipse((lx, belt + 0.12 * hc), (0.08 * width, 0.05 * hc), 0, st.c(lamp, 1.1), inst)
@@ -152,23 +170,56 @@ def draw_car(p: Painter, rng: np.random.Generator, inst: int, x: float, row: flo
     x0, x1 = x - seen / 2, x + seen / 2
     cab_front = x + d * seen * rng.uniform(0.05, 0.3) if not tall else x + d * seen * 0.38
     cab_back = x - d * seen * rng.uniform(0.25, 0.45)
-    p.poly([(x0, row - 0.7 * r), (x1, row - 0.7 * r), (x1, belt + 0.1 * hc), (x1 - 0.05 * seen * d, belt),
-            (x0 + 0.05 * seen * d, belt), (x0, belt + 0.1 * hc)], st.c(body_c), inst)
-    p.poly([(cab_back - d * 0.08 * seen, belt), (cab_front + d * 0.12 * seen, belt), (cab_front, row - hc),
-            (cab_back, row - hc)], st.c(body_c, 0.97), inst)
-    p.poly([(cab_back - d * 0.04 * seen, belt - 0.04 * hc), (cab_front + d * 0.07 * seen, belt - 0.04 * hc),
-            (cab_front - d * 0.02 * seen, row - hc * 0.94), (cab_back + d * 0.02 * seen, row - hc * 0.94)],
-           st.c(glass_c), inst)
-    p.line(((cab_front + cab_back) / 2, belt), ((cab_front + cab_back) / 2, row - hc), max(1.0, 0.03 * seen),
-           st.c(body_c, 0.9), inst)
+    p.poly(
+        [
+            (x0, row - 0.7 * r),
+            (x1, row - 0.7 * r),
+            (x1, belt + 0.1 * hc),
+            (x1 - 0.05 * seen * d, belt),
+            (x0 + 0.05 * seen * d, belt),
+            (x0, belt + 0.1 * hc),
+        ],
+        st.c(body_c),
+        inst,
+    )
+    p.poly(
+        [
+            (cab_back - d * 0.08 * seen, belt),
+            (cab_front + d * 0.12 * seen, belt),
+            (cab_front, row - hc),
+            (cab_back, row - hc),
+        ],
+        st.c(body_c, 0.97),
+        inst,
+    )
+    p.poly(
+        [
+            (cab_back - d * 0.04 * seen, belt - 0.04 * hc),
+            (cab_front + d * 0.07 * seen, belt - 0.04 * hc),
+            (cab_front - d * 0.02 * seen, row - hc * 0.94),
+            (cab_back + d * 0.02 * seen, row - hc * 0.94),
+        ],
+        st.c(glass_c),
+        inst,
+    )
+    p.line(
+        ((cab_front + cab_back) / 2, belt),
+        ((cab_front + cab_back) / 2, row - hc),
+        max(1.0, 0.03 * seen),
+        st.c(body_c, 0.9),
+        inst,
+    )
     rim_c = random_colour(rng, (0.0, 0.3), (0.5, 1.0))
     for wx in (x0 + 0.2 * seen, x1 - 0.2 * seen):
         _wheel(p, inst, (wx, row - r), r, st, rim_c)
     if view == 2:  # oblique: the front or back face attached to one end
         fw = width * rng.uniform(0.4, 0.7)
         xe = x1 if d > 0 else x0
-        p.poly([(xe, row - 0.7 * r), (xe + d * fw, row - 0.9 * r), (xe + d * fw, belt - 0.05 * hc), (xe, belt)],
-               st.c(body_c, 0.8), inst)
+        p.poly(
+            [(xe, row - 0.7 * r), (xe + d * fw, row - 0.9 * r), (xe + d * fw, belt - 0.05 * hc), (xe, belt)],
+            st.c(body_c, 0.8),
+            inst,
+        )
 
 
 def draw_person(p: Painter, rng: np.random.Generator, inst: int, x: float, row: float, m: float, st: Style) -> None:
@@ -196,8 +247,16 @@ def draw_person(p: Painter, rng: np.random.Generator, inst: int, x: float, row: 
     p.ellipse((sx, row - height + head_r), (head_r * 0.9, head_r), 0, st.c(skin), inst)
     if rng.random() < 0.2:  # a backpack or bag
         bx = sx - 0.12 * height
-        p.poly([(bx, sy + 0.03 * height), (bx + 0.08 * height, sy + 0.03 * height),
-                (bx + 0.08 * height, sy + 0.25 * height), (bx, sy + 0.25 * height)], st.c(random_colour(rng)), inst)
+        p.poly(
+            [
+                (bx, sy + 0.03 * height),
+                (bx + 0.08 * height, sy + 0.03 * height),
+                (bx + 0.08 * height, sy + 0.25 * height),
+                (bx, sy + 0.25 * height),
+            ],
+            st.c(random_colour(rng)),
+            inst,
+        )
 
 
 DRAWERS = (draw_pole, draw_tree, draw_car, draw_person)

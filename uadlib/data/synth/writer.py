@@ -46,8 +46,9 @@ def _write_split(folder: Path, split: str, split_id: int, n: int, seed: int, sce
         (folder / "labels" / split / f"{j:06d}.txt").write_text("\n".join(lines) + ("\n" if lines else ""))
 
 
-def _write_dataset(root: Path, names: list[str], counts: dict[str, int], seed: int, scene: Callable,
-                   spec: dict[str, Any]) -> Path:
+def _write_dataset(
+    root: Path, names: list[str], counts: dict[str, int], seed: int, scene: Callable, spec: dict[str, Any]
+) -> Path:
     """Generate into a temporary sibling folder, then move it into place (no half-written sets)."""
     root = Path(root).expanduser().resolve()
     root.parent.mkdir(parents=True, exist_ok=True)
@@ -56,8 +57,11 @@ def _write_dataset(root: Path, names: list[str], counts: dict[str, int], seed: i
         for split_id, split in enumerate(_SPLITS):
             if counts.get(split, 0) > 0:
                 _write_split(tmp, split, split_id, counts[split], seed, scene)
-        cfg = {"path": ".", **{s: f"images/{s}" for s in _SPLITS if counts.get(s, 0) > 0},
-               "names": dict(enumerate(names))}
+        cfg = {
+            "path": ".",
+            **{s: f"images/{s}" for s in _SPLITS if counts.get(s, 0) > 0},
+            "names": dict(enumerate(names)),
+        }
         (tmp / "data.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
         (tmp / MARKER).write_text(json.dumps(spec, sort_keys=True))
         if root.exists():
@@ -72,15 +76,31 @@ def _write_dataset(root: Path, names: list[str], counts: dict[str, int], seed: i
     return root / "data.yaml"
 
 
-def make_uad_dataset(root: str | Path, n_train: int = 200, n_val: int = 50, imgsz: int = 320, seed: int = 0,
-                     merge_classes: bool = False, n_test: int = 0, **scene_kwargs: Any) -> Path:
+def make_uad_dataset(
+    root: str | Path,
+    n_train: int = 200,
+    n_val: int = 50,
+    imgsz: int = 320,
+    seed: int = 0,
+    merge_classes: bool = False,
+    n_test: int = 0,
+    **scene_kwargs: Any,
+) -> Path:
     """Write a UAD-like obstacle dataset (classes pole, tree, car, person, or one ``obstacle``).
 
     ``scene_kwargs`` go to :func:`uadlib.data.synth.uad_scene`. Returns the dataset YAML's path.
     """
     names = ["obstacle"] if merge_classes else list(UAD_NAMES)
-    spec = {"kind": "uad", "n_train": n_train, "n_val": n_val, "n_test": n_test, "imgsz": imgsz, "seed": seed,
-            "merge_classes": merge_classes, **scene_kwargs}
+    spec = {
+        "kind": "uad",
+        "n_train": n_train,
+        "n_val": n_val,
+        "n_test": n_test,
+        "imgsz": imgsz,
+        "seed": seed,
+        "merge_classes": merge_classes,
+        **scene_kwargs,
+    }
 
     def scene(rng):
         return uad_scene(rng, imgsz, merge_classes=merge_classes, **scene_kwargs)
@@ -88,20 +108,35 @@ def make_uad_dataset(root: str | Path, n_train: int = 200, n_val: int = 50, imgs
     return _write_dataset(Path(root), names, {"train": n_train, "val": n_val, "test": n_test}, seed, scene, spec)
 
 
-def make_landing_dataset(root: str | Path, n_train: int = 200, n_val: int = 50, imgsz: int = 320, seed: int = 0,
-                         n_test: int = 0, **scene_kwargs: Any) -> Path:
+def make_landing_dataset(
+    root: str | Path,
+    n_train: int = 200,
+    n_val: int = 50,
+    imgsz: int = 320,
+    seed: int = 0,
+    n_test: int = 0,
+    **scene_kwargs: Any,
+) -> Path:
     """Write a top-down landing dataset in YOLO-OBB format (classes vehicle, mark).
 
     ``scene_kwargs`` go to :func:`uadlib.data.synth.landing_scene`. Returns the dataset YAML's path.
     """
-    spec = {"kind": "landing", "n_train": n_train, "n_val": n_val, "n_test": n_test, "imgsz": imgsz,
-            "seed": seed, **scene_kwargs}
+    spec = {
+        "kind": "landing",
+        "n_train": n_train,
+        "n_val": n_val,
+        "n_test": n_test,
+        "imgsz": imgsz,
+        "seed": seed,
+        **scene_kwargs,
+    }
 
     def scene(rng):
         return landing_scene(rng, imgsz, **scene_kwargs)
 
-    return _write_dataset(Path(root), list(LANDING_NAMES), {"train": n_train, "val": n_val, "test": n_test},
-                          seed, scene, spec)
+    return _write_dataset(
+        Path(root), list(LANDING_NAMES), {"train": n_train, "val": n_val, "test": n_test}, seed, scene, spec
+    )
 
 
 _MAKERS: dict[str, Callable[..., Path]] = {"uad": make_uad_dataset, "landing": make_landing_dataset}
