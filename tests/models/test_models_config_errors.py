@@ -6,8 +6,12 @@ import yaml
 from uadlib import build_model
 from uadlib.models import ConfigError
 
-GOOD_BACKBONE = [[-1, 1, "Conv", [16, 3, 2]], [-1, 1, "Conv", [32, 3, 2]], [-1, 1, "C2f", [32, True]],
-                 [-1, 1, "Conv", [64, 3, 2]]]
+GOOD_BACKBONE = [
+    [-1, 1, "Conv", [16, 3, 2]],
+    [-1, 1, "Conv", [32, 3, 2]],
+    [-1, 1, "C2f", [32, True]],
+    [-1, 1, "Conv", [64, 3, 2]],
+]
 
 
 def _write(tmp_path, cfg, name="bad.yaml"):
@@ -30,39 +34,80 @@ def test_good_config_builds(tmp_path):
 @pytest.mark.parametrize(
     ("mutate", "pattern"),
     [
-        (lambda c: c["backbone"].__setitem__(1, [-1, 1, "Cnov", [32, 3, 2]]),
-         r"bad\.yaml: layer 1: unknown block 'Cnov'; did you mean 'Conv'"),
-        (lambda c: c["backbone"].__setitem__(1, [-1, 1, "Conv", [32, 3, 2, None, 1, 1, True, 9]]),
-         r"bad\.yaml: layer 1 \(Conv\): wrong arguments .*too many positional arguments"),
-        (lambda c: c["backbone"].__setitem__(1, [3, 1, "Conv", [32, 3, 2]]),
-         r"bad\.yaml: layer 1 \(Conv\): 'from' 3 points forward"),
-        (lambda c: c["backbone"].__setitem__(1, [-5, 1, "Conv", [32, 3, 2]]),
-         r"bad\.yaml: layer 1 \(Conv\): 'from' -5 points before the first layer"),
-        (lambda c: c["backbone"].__setitem__(1, [-1, 1, "Conv", [32.5, 3, 2]]),
-         r"bad\.yaml: layer 1 \(Conv\): output channels must be an integer, got 32\.5"),
-        (lambda c: c["backbone"].__setitem__(1, [-1, 1, "Conv", ["wide", 3, 2]]),
-         r"bad\.yaml: layer 1 \(Conv\): output channels must be an integer, got 'wide'"),
+        (
+            lambda c: c["backbone"].__setitem__(1, [-1, 1, "Cnov", [32, 3, 2]]),
+            r"bad\.yaml: layer 1: unknown block 'Cnov'; did you mean 'Conv'",
+        ),
+        (
+            lambda c: c["backbone"].__setitem__(1, [-1, 1, "Conv", [32, 3, 2, None, 1, 1, True, 9]]),
+            r"bad\.yaml: layer 1 \(Conv\): wrong arguments .*too many positional arguments",
+        ),
+        (
+            lambda c: c["backbone"].__setitem__(1, [3, 1, "Conv", [32, 3, 2]]),
+            r"bad\.yaml: layer 1 \(Conv\): 'from' 3 points forward",
+        ),
+        (
+            lambda c: c["backbone"].__setitem__(1, [-5, 1, "Conv", [32, 3, 2]]),
+            r"bad\.yaml: layer 1 \(Conv\): 'from' -5 points before the first layer",
+        ),
+        (
+            lambda c: c["backbone"].__setitem__(1, [-1, 1, "Conv", [32.5, 3, 2]]),
+            r"bad\.yaml: layer 1 \(Conv\): output channels must be an integer, got 32\.5",
+        ),
+        (
+            lambda c: c["backbone"].__setitem__(1, [-1, 1, "Conv", ["wide", 3, 2]]),
+            r"bad\.yaml: layer 1 \(Conv\): output channels must be an integer, got 'wide'",
+        ),
         (lambda c: c.pop("nc"), r"bad\.yaml: missing 'nc'"),
-        (lambda c: c["backbone"].__setitem__(2, [-1, 0, "C2f", [32]]),
-         r"bad\.yaml: layer 2 \(C2f\): repeats must be a positive integer"),
-        (lambda c: c["backbone"].__setitem__(2, [-1, 1, "C2f"]),
-         r"bad\.yaml: layer 2: a row must be \[from, repeats, module, args\(, name\)\]"),
-        (lambda c: c["backbone"].__setitem__(1, [[-1, 0], 1, "Conv", [32, 3, 2]]),
-         r"bad\.yaml: layer 1 \(Conv\): takes one input but 'from' lists 2"),
-        (lambda c: c["head"].append([-1, 1, "Conv", [8]]),
-         r"bad\.yaml: layer 4 \(Detect\): a head must be the last layer"),
-        (lambda c: c.__setitem__("head", [[-1, 1, "Conv", [8]]]),
-         r"bad\.yaml: the last layer must be a detection head, got Conv"),
-        (lambda c: c["backbone"].__setitem__(1, [-1, 1, "Conv", [32, 3, 2, {"kernal": 3}]]),
-         r"bad\.yaml: layer 1 \(Conv\): wrong arguments .*unexpected keyword argument 'kernal'"),
-        (lambda c: c["head"].__setitem__(0, [["p9", 3], 1, "Detect", ["nc"]]),
-         r"bad\.yaml: layer 4 \(Detect\): 'from' names unknown layer 'p9'"),
+        (
+            lambda c: c["backbone"].__setitem__(2, [-1, 0, "C2f", [32]]),
+            r"bad\.yaml: layer 2 \(C2f\): repeats must be a positive integer",
+        ),
+        (
+            lambda c: c["backbone"].__setitem__(2, [-1, 1, "C2f"]),
+            r"bad\.yaml: layer 2: a row must be \[from, repeats, module, args\(, name\)\]",
+        ),
+        (
+            lambda c: c["backbone"].__setitem__(1, [[-1, 0], 1, "Conv", [32, 3, 2]]),
+            r"bad\.yaml: layer 1 \(Conv\): takes one input but 'from' lists 2",
+        ),
+        (
+            lambda c: c["head"].append([-1, 1, "Conv", [8]]),
+            r"bad\.yaml: layer 4 \(Detect\): a head must be the last layer",
+        ),
+        (
+            lambda c: c.__setitem__("head", [[-1, 1, "Conv", [8]]]),
+            r"bad\.yaml: the last layer must be a detection head, got Conv",
+        ),
+        (
+            lambda c: c["backbone"].__setitem__(1, [-1, 1, "Conv", [32, 3, 2, {"kernal": 3}]]),
+            r"bad\.yaml: layer 1 \(Conv\): wrong arguments .*unexpected keyword argument 'kernal'",
+        ),
+        (
+            lambda c: c["head"].__setitem__(0, [["p9", 3], 1, "Detect", ["nc"]]),
+            r"bad\.yaml: layer 4 \(Detect\): 'from' names unknown layer 'p9'",
+        ),
         (lambda c: c.__setitem__("activation", "nn.Swishy()"), r"bad\.yaml: activation: .*unknown activation 'Swishy'"),
         (lambda c: c.__setitem__("scales", {"n": [0.33]}), r"bad\.yaml: scales\['n'\] must be \[depth, width"),
     ],
-    ids=["unknown-module", "arg-count", "from-forward", "from-out-of-range", "float-channels", "string-channels",
-         "missing-nc", "bad-repeats", "short-row", "multi-input-to-single", "head-not-last", "no-head",
-         "bad-keyword", "unknown-layer-name", "bad-activation", "bad-scales"],
+    ids=[
+        "unknown-module",
+        "arg-count",
+        "from-forward",
+        "from-out-of-range",
+        "float-channels",
+        "string-channels",
+        "missing-nc",
+        "bad-repeats",
+        "short-row",
+        "multi-input-to-single",
+        "head-not-last",
+        "no-head",
+        "bad-keyword",
+        "unknown-layer-name",
+        "bad-activation",
+        "bad-scales",
+    ],
 )
 def test_bad_config_message(tmp_path, mutate, pattern):
     cfg = _cfg()
@@ -97,3 +142,20 @@ def test_nc_override_and_scale_selection():
     n = sum(p.numel() for p in build_model("yolov8n.yaml").parameters())
     s = sum(p.numel() for p in build_model("yolov8s.yaml").parameters())
     assert s > 3 * n
+
+
+def test_wiring_that_only_a_forward_shows_is_named_at_build_time(tmp_path, capsys):
+    """A Concat of a stride-8 and a stride-4 map passes every channel check; the dry run names it."""
+    cfg = _cfg(head=[[[-1, 1], 1, "Concat", [1]], [[4], 1, "Detect", ["nc"]]])
+    path = _write(tmp_path, cfg)
+    pattern = (
+        r"bad\.yaml: layer 4 \(Concat, from \[3, 1\]\) cannot take inputs of shapes "
+        r"\[\(1, 64, 32, 32\), \(1, 32, 64, 64\)\] in a 256x256 dry run: Sizes of tensors must match"
+    )
+    with pytest.raises(ConfigError, match=pattern):
+        build_model(path)
+    from uadlib.cli.info import main as uad_info
+
+    assert uad_info([str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "layer 4 (Concat" in err and "Traceback" not in err

@@ -7,6 +7,7 @@ linear or cosine decay, gradient accumulation to a nominal batch, EMA, AMP on CU
 
 from __future__ import annotations
 
+import gc
 import shutil
 import time
 import warnings
@@ -51,8 +52,13 @@ class Trainer:
     (``model``, ``ema``, ``optimizer``, ``criterion``, ``train_loader``, ``val_loader``, ``run_dir`` ...).
     """
 
-    def __init__(self, cfg: Mapping[str, Any] | str | Path | None = None, overrides=None, *,
-                 _resume: tuple[dict, Path] | None = None):
+    def __init__(
+        self,
+        cfg: Mapping[str, Any] | str | Path | None = None,
+        overrides=None,
+        *,
+        _resume: tuple[dict, Path] | None = None,
+    ):
         self.cfg = resolve_config(cfg, overrides)
         self._resume = _resume
         self.ctx: DistContext | None = None  # set by setup()
@@ -87,8 +93,9 @@ class Trainer:
         cfg = dict(ckpt["train_state"]["cfg"])
         bad = sorted(set(overrides or {}) - set(RESUME_OVERRIDABLE))
         if bad:
-            raise TrainConfigError(f"a resumed run keeps its config; only {RESUME_OVERRIDABLE} may be overridden, "
-                                   f"not {bad}")
+            raise TrainConfigError(
+                f"a resumed run keeps its config; only {RESUME_OVERRIDABLE} may be overridden, not {bad}"
+            )
         cfg.update(overrides or {})
         return cls(cfg, _resume=(ckpt, run_dir))
 
@@ -132,14 +139,26 @@ class Trainer:
         self._check_sizes()
         workers = worker_count(cfg["workers"], ctx, self.batch_per_rank)
         self.train_set, self.sampler, self.train_loader = build_train_loader(
-            self.data, cfg, ctx, self.task, self.batch_per_rank, workers)
-        self.val_loader = (build_val_loader(self.data, cfg, self.task, self.batch_per_rank * 2, workers)
-                           if cfg["val"] and ctx.main else None)
+            self.data, cfg, ctx, self.task, self.batch_per_rank, workers
+        )
+        self.val_loader = (
+            build_val_loader(self.data, cfg, self.task, self.batch_per_rank * 2, workers)
+            if cfg["val"] and ctx.main
+            else None
+        )
         self._build_optimisation()
-        if cfg["close_mosaic"] >= cfg["epochs"] and (cfg["mosaic"] or cfg["mixup"]) and self._resume is None \
-                and self.main:
-            warnings.warn(f"key 'close_mosaic': {cfg['close_mosaic']} >= epochs {cfg['epochs']}: mosaic and mixup "
-                          "are off for the whole run", UserWarning, stacklevel=3)
+        if (
+            cfg["close_mosaic"] >= cfg["epochs"]
+            and (cfg["mosaic"] or cfg["mixup"])
+            and self._resume is None
+            and self.main
+        ):
+            warnings.warn(
+                f"key 'close_mosaic': {cfg['close_mosaic']} >= epochs {cfg['epochs']}: mosaic and mixup "
+                "are off for the whole run",
+                UserWarning,
+                stacklevel=3,
+            )
         self._make_run_dir()
         if self._resume is not None:
             self._load_resume_state(self._resume[0])
@@ -179,8 +198,9 @@ class Trainer:
         model = build_model(cfg["model"], nc=d["nc"])
         task = d.get("task")
         if task is not None and task != model.task:
-            raise TrainConfigError(f"{d['yaml_file']}: task {task!r} but the model {cfg['model']!r} is a "
-                                   f"{model.task!r} model")
+            raise TrainConfigError(
+                f"{d['yaml_file']}: task {task!r} but the model {cfg['model']!r} is a {model.task!r} model"
+            )
         self.task = model.task
         model.names = list(d["names"])
         if cfg["weights"] and self._resume is None:
@@ -266,6 +286,7 @@ class Trainer:
                 print(f"{self._resume[1]} is complete ({epochs}/{epochs} epochs); nothing to resume")  # type: ignore[index]
             self.run_dir = self._resume[1]  # type: ignore[index]
             return self.run_dir
+        loop = None
         with deterministic_mode(self.cfg["deterministic"]):
             try:
                 self.setup()
@@ -285,6 +306,11 @@ class Trainer:
             finally:
                 self._release()
                 if self.ctx is not None:
+                    # the DDP wrapper's reducer must be freed while the process group still exists: freed at
+                    # interpreter exit instead, it can wait forever on a gloo thread that needs the GIL
+                    loop = None
+                    vars(self).pop("train_model", None)
+                    gc.collect()
                     cleanup(self.ctx)
         return self._run_dir
 
@@ -302,10 +328,21 @@ class Trainer:
 
     def epoch_loop(self) -> EpochLoop:
         """The epoch loop over the parts built by :meth:`setup` (as they are now: tests swap some)."""
-        parts = LoopParts(model=self.model, train_model=self.train_model, criterion=self.criterion,
-                          optimizer=self.optimizer, loader=self.train_loader, lr_factor=self.lf,
-                          loss_names=self.loss_names, guard=self.guard, ctx=self._ctx, ema=self.ema,
-                          scaler=self.scaler, sampler=self.sampler, dataset=self.train_set)
+        parts = LoopParts(
+            model=self.model,
+            train_model=self.train_model,
+            criterion=self.criterion,
+            optimizer=self.optimizer,
+            loader=self.train_loader,
+            lr_factor=self.lf,
+            loss_names=self.loss_names,
+            guard=self.guard,
+            ctx=self._ctx,
+            ema=self.ema,
+            scaler=self.scaler,
+            sampler=self.sampler,
+            dataset=self.train_set,
+        )
         return EpochLoop(parts, LoopSettings.from_config(self.cfg))
 
     def _restore_rng(self) -> None:
@@ -327,12 +364,16 @@ class Trainer:
             if improved:
                 self.best_fitness, self.best_epoch = fitness, epoch
             images = len(self.sampler) * self._ctx.world_size  # the samples of all ranks this epoch
-            row = {"epoch": epoch + 1, "time": round(seconds, 3), "time/train": round(train_s, 3),
-                   "speed/train_images_per_s": round(images / max(train_s, 1e-9), 2),
-                   **{f"train/{n}": v for n, v in zip(self.loss_names, losses)},
-                   **{f"metrics/{ck.SCALAR_METRICS[k]}": v for k, v in ck.scalar_metrics(metrics).items()},
-                   **{f"lr/pg{j}": g["lr"] for j, g in enumerate(self.optimizer.param_groups)},
-                   "skipped_steps": self.guard.skipped}
+            row = {
+                "epoch": epoch + 1,
+                "time": round(seconds, 3),
+                "time/train": round(train_s, 3),
+                "speed/train_images_per_s": round(images / max(train_s, 1e-9), 2),
+                **{f"train/{n}": v for n, v in zip(self.loss_names, losses)},
+                **{f"metrics/{ck.SCALAR_METRICS[k]}": v for k, v in ck.scalar_metrics(metrics).items()},
+                **{f"lr/pg{j}": g["lr"] for j, g in enumerate(self.optimizer.param_groups)},
+                "skipped_steps": self.guard.skipped,
+            }
             self.csv.append(row)
             self._print_epoch(epoch, losses, metrics, seconds)
         state = self._train_state(epoch)  # collective on every rank (gathers the RNG states)
@@ -350,8 +391,16 @@ class Trainer:
         if self.val_loader is None:
             return {}
         model = self.ema.module if self.ema is not None else unwrap(self.model)
-        return validate(model, self.val_loader, names=self.data["names"], conf=self.cfg["conf"],
-                        iou=self.cfg["iou"], max_det=self.cfg["max_det"], device=self.device, verbose=False)
+        return validate(
+            model,
+            self.val_loader,
+            names=self.data["names"],
+            conf=self.cfg["conf"],
+            iou=self.cfg["iou"],
+            max_det=self.cfg["max_det"],
+            device=self.device,
+            verbose=False,
+        )
 
     def _train_state(self, epoch: int) -> dict | None:
         """The resumable training state on rank 0 (None on the other ranks)."""
@@ -368,8 +417,12 @@ class Trainer:
             "ema": self.ema.state_dict() if self.ema is not None else {"updates": 0},
             "scheduler": {"epoch": epoch + 1, "lrf": self.cfg["lrf"], "cos_lr": self.cfg["cos_lr"]},
             "scaler": self.scaler.state_dict() if self.scaler is not None else None,
-            "epoch": epoch, "best_fitness": self.best_fitness, "best_epoch": self.best_epoch,
-            "guard": self.guard.state_dict(), "rng": rng, "cfg": dict(self.cfg),
+            "epoch": epoch,
+            "best_fitness": self.best_fitness,
+            "best_epoch": self.best_epoch,
+            "guard": self.guard.state_dict(),
+            "rng": rng,
+            "cfg": dict(self.cfg),
             "world_size": ctx.world_size,
         }
 
@@ -377,15 +430,25 @@ class Trainer:
         # the average is a deep copy of self.model, so a DetectionModel too
         final = cast(DetectionModel, self.ema.module) if self.ema is not None else self.model
         if not (all_finite(final.state_dict()) and all_finite(state["model"])):
-            kept = ("last.pt keeps the previous epoch" if (self.wdir / "last.pt").is_file()
-                    else "no checkpoint was written yet")
-            warnings.warn(f"epoch {epoch + 1}: the weights are not finite; not saving them ({kept})",
-                          RuntimeWarning, stacklevel=2)
+            kept = (
+                "last.pt keeps the previous epoch"
+                if (self.wdir / "last.pt").is_file()
+                else "no checkpoint was written yet"
+            )
+            warnings.warn(
+                f"epoch {epoch + 1}: the weights are not finite; not saving them ({kept})", RuntimeWarning, stacklevel=2
+            )
             return
         final.names = list(self.data["names"])
-        ckpt = checkpoint_dict(final, epoch=epoch, best_fitness=self.best_fitness, metrics=ck.scalar_metrics(metrics),
-                               train_args=dict(self.cfg), dataset=dataset_record(self.data, self.cfg["data"]),
-                               train_state=state)
+        ckpt = checkpoint_dict(
+            final,
+            epoch=epoch,
+            best_fitness=self.best_fitness,
+            metrics=ck.scalar_metrics(metrics),
+            train_args=dict(self.cfg),
+            dataset=dataset_record(self.data, self.cfg["data"]),
+            train_state=state,
+        )
         last = atomic_save(ckpt, self.wdir / "last.pt")
         if improved:
             ck.atomic_copy(last, self.wdir / "best.pt")
@@ -399,9 +462,11 @@ class Trainer:
             return
         n_params = sum(p.numel() for p in self.model.parameters())
         threads = f", {self._threads[0]} threads ({self._threads[1]})" if self._threads else ""
-        print(f"uad-train: {self.cfg['model']} ({n_params:,} parameters, {self.task}, nc={self.data['nc']}) on "
-              f"{self.data['yaml_file']} ({len(self.train_set)} training images), {self.device}, "
-              f"world size {self._ctx.world_size}, batch {self.cfg['batch']} (nominal {self.cfg['nbs']}){threads}")
+        print(
+            f"uad-train: {self.cfg['model']} ({n_params:,} parameters, {self.task}, nc={self.data['nc']}) on "
+            f"{self.data['yaml_file']} ({len(self.train_set)} training images), {self.device}, "
+            f"world size {self._ctx.world_size}, batch {self.cfg['batch']} (nominal {self.cfg['nbs']}){threads}"
+        )
         start = f"resuming at epoch {self.start_epoch + 1}" if self.start_epoch else "starting"
         print(f"{start}; {self.cfg['epochs']} epochs; results in {self.run_dir}")
 
@@ -410,8 +475,10 @@ class Trainer:
             return
         text = " ".join(f"{n.removesuffix('_loss')} {v:.4f}" for n, v in zip(self.loss_names, losses))
         if metrics:
-            text += f" | P {metrics['mp']:.3f} R {metrics['mr']:.3f} mAP50 {metrics['map50']:.4f} " \
-                    f"mAP50-95 {metrics['map50_95']:.4f}"
+            text += (
+                f" | P {metrics['mp']:.3f} R {metrics['mr']:.3f} mAP50 {metrics['map50']:.4f} "
+                f"mAP50-95 {metrics['map50_95']:.4f}"
+            )
         print(f"epoch {epoch + 1}/{self.cfg['epochs']}: {text} | {seconds:.1f} s")
 
     def _finish(self) -> None:
@@ -424,9 +491,18 @@ class Trainer:
             model = load_model(best).to(self.device)
             if self.cfg["verbose"]:
                 print(f"validating {best} (epoch {self.best_epoch + 1}):")
-            validate(model, self.val_loader, names=self.data["names"], conf=self.cfg["conf"], iou=self.cfg["iou"],
-                     max_det=self.cfg["max_det"], device=self.device, save_dir=self.run_dir,
-                     plots=self.cfg["plots"], verbose=self.cfg["verbose"])
+            validate(
+                model,
+                self.val_loader,
+                names=self.data["names"],
+                conf=self.cfg["conf"],
+                iou=self.cfg["iou"],
+                max_det=self.cfg["max_det"],
+                device=self.device,
+                save_dir=self.run_dir,
+                plots=self.cfg["plots"],
+                verbose=self.cfg["verbose"],
+            )
 
 
 def load_pretrained(model: nn.Module, path: str | Path, verbose: bool = True) -> int:

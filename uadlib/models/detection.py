@@ -23,8 +23,9 @@ class DetectionModel(LayerGraph):
     (B, 4 + nc [+ 1], A).
     """
 
-    def __init__(self, cfg: str | Path | dict = "yolov8n.yaml", in_chs: int = 3, nc: int | None = None,
-                 activation=None):
+    def __init__(
+        self, cfg: str | Path | dict = "yolov8n.yaml", in_chs: int = 3, nc: int | None = None, activation=None
+    ):
         super().__init__(cfg, in_chs, nc, activation)
         if self.layers[-1].out_channels is not None:
             raise ConfigError(f"{self.source}: the last layer must be a detection head, got {self.layers[-1].module}")
@@ -60,7 +61,7 @@ class DetectionModel(LayerGraph):
         was_training = self.training
         self.eval()
         with torch.no_grad():
-            feats = self.forward_features(torch.zeros(1, self.yaml["ch"], size, size))
+            feats = self._dry_run(size)
         self.train(was_training)
         stride = torch.tensor([size / f.shape[-2] for f in feats])
         head = self.head
@@ -70,6 +71,34 @@ class DetectionModel(LayerGraph):
         else:
             head.stride = stride
         head.bias_init()
+
+    def _dry_run(self, size: int) -> list[torch.Tensor]:
+        """The head's inputs for a blank image; a layer whose inputs do not fit is named with their shapes.
+
+        Channel counts are checked while building; what only a forward shows (a Concat of maps of
+        different sizes, a head fed levels it cannot take) is caught here, at build time, as a
+        ConfigError naming the file, the layer and the shapes instead of a bare torch error mid-epoch.
+        """
+        entered: list[tuple[int, tuple]] = []
+        hooks = [
+            m.register_forward_pre_hook(lambda _m, args, i=i: entered.append((i, args)))
+            for i, m in enumerate(self.model)
+        ]
+        try:
+            return self.forward_features(torch.zeros(1, self.yaml["ch"], size, size))
+        except RuntimeError as e:
+            if not entered:
+                raise
+            i, args = entered[-1]
+            rec = self.layers[i]
+            first = (str(e).strip().splitlines() or [""])[0]
+            raise ConfigError(
+                f"{self.source}: layer {i} ({rec.module}, from {rec.source}) cannot take inputs of shapes "
+                f"{_shapes(args[0] if len(args) == 1 else args)} in a {size}x{size} dry run: {first}"
+            ) from None
+        finally:
+            for h in hooks:
+                h.remove()
 
     def forward_features(self, x: torch.Tensor) -> list[torch.Tensor]:
         """The head's input feature maps (all layers but the head)."""
@@ -92,3 +121,10 @@ class DetectionModel(LayerGraph):
     def config(self) -> dict:
         """A copy of the model's YAML description (what checkpoints store)."""
         return copy.deepcopy(self.yaml)
+
+
+def _shapes(x) -> str:
+    """``(1, 64, 32, 32)`` for a tensor, ``[(...), (...)]`` for a list of them (batch dimension kept)."""
+    if isinstance(x, torch.Tensor):
+        return str(tuple(x.shape))
+    return "[" + ", ".join(_shapes(t) for t in x) + "]"
