@@ -158,6 +158,8 @@ def main(argv: list[str] | None = None) -> int:
         return 130
     print(summary)
     if summary.frames == 0:
+        if save_dir.is_dir() and not any(save_dir.iterdir()):
+            save_dir.rmdir()  # nothing was predicted: no empty run folder left behind
         print(f"{PROG}: none of the {len(summary.skipped)} images could be read", file=sys.stderr)
         return 2
     print(f"Results saved to {save_dir}")

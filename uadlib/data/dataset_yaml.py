@@ -121,6 +121,8 @@ def load_dataset_yaml(path: str | Path) -> dict[str, Any]:
         cfg = yaml.safe_load(yaml_file.read_text(encoding="utf-8"))
     except yaml.YAMLError as err:
         raise DatasetYAMLError(f"{yaml_file}: not valid YAML: {err}") from err
+    except UnicodeDecodeError:
+        raise DatasetYAMLError(f"{yaml_file}: not a YAML text file (not UTF-8)") from None
     if not isinstance(cfg, dict):
         raise DatasetYAMLError(f"{yaml_file}: expected a mapping at the top level")
     if "names" not in cfg:

@@ -273,9 +273,13 @@ def read_config_file(path: str | os.PathLike) -> dict[str, Any]:
     """Read, normalise and check a recipe (a file, or a shipped recipe's name)."""
     source = locate_recipe(path)
     try:
-        data = yaml.safe_load(source.read_text(encoding="utf-8")) or {}
+        data = yaml.safe_load(source.read_text(encoding="utf-8"))
     except yaml.YAMLError as e:
         raise TrainConfigError(f"{source}: not valid YAML: {e}") from None
+    except UnicodeDecodeError:
+        raise TrainConfigError(f"{source}: not a YAML text file (not UTF-8)") from None
+    if data is None:  # an empty file is a broken recipe, not the defaults
+        raise TrainConfigError(f"{source}: the recipe is empty")
     if not isinstance(data, dict):
         raise TrainConfigError(f"{source}: expected a mapping of training keys at the top level")
     data = _normalise(data)

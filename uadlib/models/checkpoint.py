@@ -120,6 +120,17 @@ def save_checkpoint(path: str | os.PathLike, model: DetectionModel, **extra) -> 
     return atomic_save(checkpoint_dict(model, **extra), path)
 
 
+def _load_failure(error: Exception) -> str:
+    """Why torch.load failed, in one short line: never torch's advice to retry with ``weights_only=False``
+    (that runs code from the file), only the first sentence of its longer messages."""
+    text = " ".join(str(error).split())
+    if "Weights only load failed" in text:
+        text = "refused by torch.load(weights_only=True): not only tensors and plain data"
+    else:
+        text = text.split(". ")[0]
+    return f"{type(error).__name__}: {text}" if text else type(error).__name__
+
+
 def read_checkpoint(path: str | os.PathLike) -> dict:
     path = Path(path)
     if not path.is_file():
@@ -127,7 +138,7 @@ def read_checkpoint(path: str | os.PathLike) -> dict:
     try:
         ckpt = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as e:  # torch raises several types for corrupt or foreign files
-        raise ValueError(f"{path}: not a readable uadlib checkpoint ({type(e).__name__}: {e})") from None
+        raise ValueError(f"{path}: not a readable uadlib checkpoint ({_load_failure(e)})") from None
     if not isinstance(ckpt, dict) or "model_yaml" not in ckpt or "model" not in ckpt:
         keys = list(ckpt)[:8] if isinstance(ckpt, dict) else type(ckpt).__name__
         raise ValueError(f"{path}: not a uadlib checkpoint (needs 'model_yaml' and 'model'; found {keys})")

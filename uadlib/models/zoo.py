@@ -44,6 +44,8 @@ def _read(path: Path | Traversable) -> dict:
         cfg = yaml.safe_load(path.read_text(encoding="utf-8"))
     except yaml.YAMLError as e:
         raise ConfigError(f"{path}: invalid YAML: {e}") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"{path}: not a YAML text file (not UTF-8)") from None
     except OSError as e:
         raise ConfigError(f"{path}: cannot read: {e}") from None
     if not isinstance(cfg, dict):

@@ -105,9 +105,11 @@ def load_calibration(path: str | os.PathLike) -> StereoCalibration:
     path = Path(path)
     kind = _suffix_kind(path)
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise CalibrationFileError(path, None, f"cannot read: {exc.strerror or exc}") from exc
+    except UnicodeDecodeError as exc:
+        raise CalibrationFileError(path, None, f"not a {kind.upper()} text file (not UTF-8)") from exc
     try:
         data = json.loads(text) if kind == "json" else yaml.safe_load(text)
     except (json.JSONDecodeError, yaml.YAMLError) as exc:
