@@ -94,17 +94,9 @@ def read_resume(run: str | os.PathLike) -> tuple[dict, Path]:
 
 
 def load_error_text(error: BaseException) -> str:
-    """A load error in one line, without torch's advice to load with ``weights_only=False`` (never
-    done here: that runs code from the file)."""
-    text = str(error).splitlines()[0] if str(error) else type(error).__name__
-    cut = text.find("Weights only load failed")
-    if cut >= 0:
-        text = text[:cut] + "refused by torch.load(weights_only=True): not only tensors and plain data"
-    elif len(text) > 200:  # torch's messages run on with advice; the first sentence says what is wrong
-        end = text.find(". ", text.find("("))
-        text = text[: end if 0 < end < 200 else 197] + "..."
-    text += ")" * (text.count("(") - text.count(")"))
-    return text
+    """A load error in one line. :func:`uadlib.models.checkpoint.read_checkpoint` already keeps only the
+    first sentence of torch's message and never its advice to load with ``weights_only=False``."""
+    return (str(error).splitlines() or [type(error).__name__])[0]
 
 
 def resumable_alternative(bad: str | os.PathLike) -> tuple[Path, int] | None:
