@@ -101,6 +101,8 @@ def test_loss_drops_substantially(tmp_path):
     assert totals[-1] < 0.5 * totals[0], totals
 
 
+# The overfitted run takes ~45 s of a 2-core machine: its two tests run with -m slow (and in .ci/run);
+# test_loss_drops_substantially keeps a learning check in the default run.
 @pytest.fixture(scope="module")
 def overfit(tmp_path_factory):
     """One overfitted run shared by the tests below: (run folder, validation loader)."""
@@ -131,6 +133,7 @@ def overfit(tmp_path_factory):
     return run, build_dataloader(val, 6, workers=0, shuffle=False)
 
 
+@pytest.mark.slow
 def test_overfits_a_handful_of_scenes_to_map50_0_9(overfit):
     run, loader = overfit
     best = read_checkpoint(run / "weights" / "best.pt")
@@ -141,6 +144,7 @@ def test_overfits_a_handful_of_scenes_to_map50_0_9(overfit):
     assert r["map50"] >= 0.9
 
 
+@pytest.mark.slow
 def test_the_exported_model_through_the_runtime_scores_the_same_map(overfit):
     """The deployment pipeline is the trained model: uadlib.runtime's session, decode and numpy NMS on the
     exported file give the checkpoint's mAP50 and mAP50-95 within 0.002."""
