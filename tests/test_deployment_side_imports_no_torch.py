@@ -12,6 +12,7 @@ DEPLOYMENT = [
     "uadlib",
     "uadlib.core",
     "uadlib.core.letterbox",
+    "uadlib.core.images",
     "uadlib.core.resources",
     "uadlib.runtime",
     "uadlib.landing",

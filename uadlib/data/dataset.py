@@ -14,6 +14,7 @@ import torch
 from torch.utils.data import Dataset
 
 from uadlib.core.boxes import corners2xywhr, corners2xyxy, xywh2xyxy, xywhr2corners, xyxy2corners
+from uadlib.core.images import read_image
 
 from .augment import (
     augment_hsv,
@@ -29,7 +30,6 @@ from .augment import (
 )
 from .augment.affine import corner_area
 from .dataset_yaml import resolve_images
-from .labels import read_image
 from .scan import scan_dataset
 
 MAX_LOAD_RETRIES = 10

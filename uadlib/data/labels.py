@@ -30,17 +30,6 @@ ROUNDING = 1e-6
 Problem = tuple[str, str]  # (kind, detail)
 
 
-def read_image(path: str | Path) -> np.ndarray | None:
-    """Decode an image file to BGR uint8, or None when it cannot be decoded."""
-    try:
-        data = np.fromfile(str(path), dtype=np.uint8)
-    except OSError:
-        return None
-    if data.size == 0:
-        return None
-    return cv2.imdecode(data, cv2.IMREAD_COLOR)
-
-
 def verify_image(path: str | Path) -> tuple[tuple[int, int] | None, str]:
     """Check that an image decodes completely; return ((h, w), "") or (None, why not)."""
     try:

@@ -5,11 +5,12 @@ decodes and suppresses in numpy, and returns the detections in the image's pixel
 imports torch (a test runs it with torch made unimportable). See ``docs/deployment.md``.
 """
 
+from uadlib.core.images import read_image
 from uadlib.runtime.base import DetectorBase
 from uadlib.runtime.decode import OutputLayout, infer_layout, to_canonical
 from uadlib.runtime.detector import Detector
 from uadlib.runtime.errors import RuntimeInputError
-from uadlib.runtime.image import as_bgr8, read_image
+from uadlib.runtime.image import as_bgr8
 from uadlib.runtime.iou import box_iou, pairwise_probiou, probiou
 from uadlib.runtime.nms import batched_nms, greedy_nms, nms, non_max_suppression, non_max_suppression_obb, rotated_nms
 from uadlib.runtime.polygon import pairwise_polygon_iou, polygon_iou

@@ -80,21 +80,5 @@ def as_bgr8(img, what: str = "image") -> np.ndarray:
     return img
 
 
-def read_image(path: str | os.PathLike) -> np.ndarray | None:
-    """Decode an image file to H x W x 3 uint8 BGR, or None when it cannot be decoded.
-
-    The same decoding as the training data (OpenCV's ``IMREAD_COLOR``: EXIF orientation applied,
-    gray and alpha converted, 16-bit reduced to 8); the bytes are read with numpy so that
-    non-ASCII paths work on every platform.
-    """
-    try:
-        data = np.fromfile(str(path), dtype=np.uint8)
-    except OSError:
-        return None
-    if data.size == 0:
-        return None
-    return cv2.imdecode(data, cv2.IMREAD_COLOR)
-
-
 def is_image_file(path: str | os.PathLike) -> bool:
     return Path(path).suffix.lower() in IMAGE_SUFFIXES

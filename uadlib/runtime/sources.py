@@ -10,8 +10,9 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from uadlib.core.images import read_image
 from uadlib.runtime.errors import RuntimeInputError
-from uadlib.runtime.image import IMAGE_SUFFIXES, read_image
+from uadlib.runtime.image import IMAGE_SUFFIXES
 
 VIDEO_SUFFIXES = (".mp4", ".avi", ".mov", ".mkv", ".m4v", ".wmv", ".mpg", ".mpeg", ".webm", ".flv", ".ts", ".gif")
 

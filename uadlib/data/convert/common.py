@@ -19,6 +19,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from uadlib.core.images import read_image
+
 
 @dataclass
 class Object:
@@ -147,8 +149,6 @@ def _write_yaml(out: Path, splits: list[str], names: list[str]) -> Path:
 
 def image_size(path: Path) -> tuple[int, int]:
     """(width, height) of an image file (decoded with OpenCV)."""
-    from ..labels import read_image
-
     img = read_image(path)
     if img is None:
         raise ValueError(f"cannot read image {path}")
