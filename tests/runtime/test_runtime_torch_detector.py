@@ -37,7 +37,6 @@ def test_model_instances_and_single_images(det_model, images):
 @pytest.mark.parametrize(
     "kwargs,match",
     [
-        (dict(imgsz=100), "not a multiple of the model's largest stride 32"),
         (dict(device="bogus"), "device 'bogus' is not usable"),
         (dict(names=["a"]), "names lists 1 classes; the model has 3"),
         (dict(half=True), "half precision needs a CUDA device"),
@@ -68,3 +67,9 @@ def test_cuda_matches_cpu(det_pt, images, match):
             match(b.data, a.data, atol=0.05, rtol=2e-4)
     finally:
         torch.backends.cudnn.allow_tf32 = tf32
+
+
+def test_imgsz_off_the_stride_is_rounded_up_with_a_warning(det_pt):
+    with pytest.warns(UserWarning, match="imgsz 100 is not a multiple of the model's largest stride 32; using 128"):
+        det = TorchDetector(det_pt, imgsz=100)
+    assert det.imgsz == (128, 128)

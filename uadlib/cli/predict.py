@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import re
 import sys
+import warnings
 from pathlib import Path
 
 PROG = "uad-predict"
@@ -137,7 +138,11 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         resolve_source(args.source)  # a bad source fails before the model loads
-        detector = build_detector(args)
+        with warnings.catch_warnings(record=True) as caught:  # e.g. imgsz rounded up to the stride
+            warnings.simplefilter("always")
+            detector = build_detector(args)
+        for w in caught:
+            warn(str(w.message))
         save_dir = increment_path(Path(args.project) / args.name, exist_ok=args.exist_ok)
         summary = predict_source(
             detector,

@@ -123,9 +123,9 @@ def main(argv: list[str] | None = None) -> int:
 
 def _run(args: argparse.Namespace) -> int:
     from uadlib.core.files import increment_path
+    from uadlib.core.letterbox import round_to_stride
     from uadlib.data import YOLODataset, build_dataloader
     from uadlib.engine.checkpoints import load_error_text
-    from uadlib.engine.config import round_imgsz
     from uadlib.engine.data_setup import eval_dataset
     from uadlib.engine.validator import ClassCountMismatch, check_class_count, validate
 
@@ -149,7 +149,7 @@ def _run(args: argparse.Namespace) -> int:
     imgsz = args.imgsz or _default_imgsz(model, train_args)
     stride = getattr(model, "stride", None)
     if stride is not None and not getattr(model, "imgsz", None):  # an ONNX file's size is fixed
-        imgsz, note = round_imgsz(imgsz, int(max(float(s) for s in stride)), "--imgsz")
+        imgsz, note = round_to_stride(imgsz, int(max(float(s) for s in stride)), "--imgsz")
         if note:
             print(f"uad-val: warning: {note}", file=sys.stderr)
     task = getattr(model, "task", "detect")

@@ -78,3 +78,17 @@ def rect_shapes(hw: np.ndarray, imgsz: int, batch_size: int, stride: int = 32, p
         elif lo > 1:  # all portrait: width shrinks
             shapes[b] = (1, 1 / lo)
     return (np.ceil(shapes * imgsz / stride + pad).astype(int) * stride).astype(int)
+
+
+def round_to_stride(imgsz: int, stride: int, what: str = "imgsz") -> tuple[int, str | None]:
+    """``imgsz`` rounded up to a multiple of the model's largest ``stride``, and a note when it changed.
+
+    A size that is not a multiple makes the neck's upsampled maps one cell off the backbone's (the
+    concatenation fails); the YOLO tools round it up, and so does uadlib, in training, validation,
+    export and prediction alike.
+    """
+    stride = max(1, int(stride))
+    rounded = -(-int(imgsz) // stride) * stride
+    if rounded == imgsz:
+        return int(imgsz), None
+    return rounded, f"{what} {imgsz} is not a multiple of the model's largest stride {stride}; using {rounded}"

@@ -327,16 +327,3 @@ def resolve_config(
 def dump_config(cfg: Mapping[str, Any]) -> str:
     """The config as YAML, in the documented key order."""
     return yaml.safe_dump({k: cfg[k] for k in DEFAULTS if k in cfg}, sort_keys=False)
-
-
-def round_imgsz(imgsz: int, stride: int, what: str = "imgsz") -> tuple[int, str | None]:
-    """``imgsz`` rounded up to a multiple of the model's largest ``stride``, and a note when it changed.
-
-    A size that is not a multiple makes the neck's upsampled maps one cell off the backbone's (the
-    concatenation fails); the YOLO tools round it up, and so does uadlib.
-    """
-    stride = max(1, int(stride))
-    rounded = -(-int(imgsz) // stride) * stride
-    if rounded == imgsz:
-        return int(imgsz), None
-    return rounded, (f"{what} {imgsz} is not a multiple of the model's largest stride {stride}; using {rounded}")

@@ -20,8 +20,9 @@ import torch.distributed as dist
 from torch import nn
 
 from uadlib.core.files import RunDirLocked, RunLock, increment_path, remove_orphan_temps, set_aside
+from uadlib.core.letterbox import round_to_stride
 from uadlib.engine import checkpoints as ck
-from uadlib.engine.config import RESUME_OVERRIDABLE, TrainConfigError, dump_config, resolve_config, round_imgsz
+from uadlib.engine.config import RESUME_OVERRIDABLE, TrainConfigError, dump_config, resolve_config
 from uadlib.engine.criterion import build_criterion
 from uadlib.engine.data_setup import (
     build_train_loader,
@@ -171,7 +172,7 @@ class Trainer:
     def _check_sizes(self) -> None:
         """imgsz rounded up to the model's stride (with a warning)."""
         cfg = self.cfg
-        imgsz, note = round_imgsz(cfg["imgsz"], int(max(self.model.stride)))
+        imgsz, note = round_to_stride(cfg["imgsz"], int(max(self.model.stride)))
         if note:
             if self.main:
                 warnings.warn(f"key 'imgsz': {note}", UserWarning, stacklevel=3)

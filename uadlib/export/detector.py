@@ -23,6 +23,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from uadlib.core.letterbox import round_to_stride
 from uadlib.engine.data_setup import trained_on
 from uadlib.export.friendly import export_friendly
 from uadlib.export.onnx import detector_metadata, export_onnx
@@ -101,7 +102,7 @@ def check_imgsz(imgsz, stride: int) -> tuple[tuple[int, int], str | None]:
         size = size * 2
     if len(size) != 2 or not all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v > 0 for v in size):
         raise ExportError(f"imgsz must be a positive int or a pair (h, w) of positive ints, got {imgsz!r}")
-    rounded = tuple(int(-(-int(v) // stride) * stride) for v in size)
+    rounded = tuple(round_to_stride(int(v), stride)[0] for v in size)
     note = None
     if rounded != tuple(int(v) for v in size):
         note = (

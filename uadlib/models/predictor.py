@@ -10,6 +10,7 @@ boxes on the same images (up to the export's float rounding).
 from __future__ import annotations
 
 import os
+import warnings
 from collections.abc import Sequence
 from typing import cast
 
@@ -17,6 +18,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from uadlib.core.letterbox import round_to_stride
 from uadlib.models.checkpoint import load_model, read_checkpoint
 from uadlib.models.detection import DetectionModel
 from uadlib.ops.nms import non_max_suppression, non_max_suppression_obb
@@ -105,12 +107,12 @@ class TorchDetector(DetectorBase):
             raise RuntimeInputError(f"names lists {len(self.names)} classes; the model has {net.nc}")
         self.task = net.task
         self.stride = [float(s) for s in net.stride]
-        self.imgsz = parse_imgsz(imgsz if imgsz is not None else trained_size or DEFAULT_IMGSZ, "imgsz")
-        step = int(max(self.stride))
-        if self.imgsz[0] % step or self.imgsz[1] % step:
-            raise RuntimeInputError(
-                f"imgsz {self.imgsz[0]}x{self.imgsz[1]} is not a multiple of the model's largest stride {step}"
-            )
+        size = parse_imgsz(imgsz if imgsz is not None else trained_size or DEFAULT_IMGSZ, "imgsz")
+        rounded = [round_to_stride(v, int(max(self.stride))) for v in size]
+        for _, note in rounded:
+            if note:
+                warnings.warn(note, stacklevel=2)
+        self.imgsz = (rounded[0][0], rounded[1][0])
         self._check_classes()
 
     def _infer(self, x: np.ndarray) -> torch.Tensor:
