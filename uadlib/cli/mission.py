@@ -13,7 +13,7 @@ from collections.abc import Sequence
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="uad-mission", description="Simulate the radar + vision avoidance mission.")
-    parser.add_argument("--out", default="docs/img/mapping_mission.png", help="PNG to write")
+    parser.add_argument("--out", default="runs/mission/mission.png", help="PNG to write (default %(default)s)")
     parser.add_argument("--seed", type=int, default=0, help="random seed of the sensor noise")
     return parser
 

@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from uadlib.sim.mission import MissionConfig, MissionLog
@@ -54,5 +56,6 @@ def plot_missions(logs: dict[str, MissionLog], cfg: MissionConfig, path: str) ->
     for a in (ax, ax_t):
         a.grid(alpha=0.3)
     fig.tight_layout()
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=100)
     plt.close(fig)
