@@ -62,8 +62,11 @@ def corners2xyxy(corners: np.ndarray) -> np.ndarray:
     return np.concatenate((corners.min(axis=1), corners.max(axis=1)), axis=1)
 
 
-def xywhr2corners(xywhr: np.ndarray) -> np.ndarray:
-    """(n, 5) oriented boxes -> (n, 4, 2) float32 corners in the order (+w+h, -w+h, -w-h, +w-h)."""
+def xywhr2corners(xywhr: np.ndarray, dtype: type = np.float32) -> np.ndarray:
+    """(n, 5) oriented boxes -> (n, 4, 2) corners in the order (+w+h, -w+h, -w-h, +w-h).
+
+    float32 for the data pipeline by default; the runtime's polygon IoU asks for float64.
+    """
     xywhr = np.asarray(xywhr)
     ctr = xywhr[:, None, 0:2]
     cos, sin = np.cos(xywhr[:, 4]), np.sin(xywhr[:, 4])
@@ -71,7 +74,7 @@ def xywhr2corners(xywhr: np.ndarray) -> np.ndarray:
     vec_h = np.stack((-xywhr[:, 3] / 2 * sin, xywhr[:, 3] / 2 * cos), -1)[:, None]
     signs_w = np.array([1, -1, -1, 1], dtype=np.float64)[None, :, None]
     signs_h = np.array([1, 1, -1, -1], dtype=np.float64)[None, :, None]
-    return (ctr + signs_w * vec_w + signs_h * vec_h).astype(np.float32)
+    return (ctr + signs_w * vec_w + signs_h * vec_h).astype(dtype, copy=False)
 
 
 def canonical_xywhr(xywhr: np.ndarray) -> np.ndarray:

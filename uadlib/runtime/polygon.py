@@ -16,18 +16,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from uadlib.core.boxes import xywhr2corners
+
 EPS = 1e-7
 _T_TOL = 1e-9  # edge parameters this far outside [0, 1] still count as a crossing
-_SIGNS = np.array([[1, 1], [-1, 1], [-1, -1], [1, -1]], np.float64)  # corner order of xywhr2corners
-
-
-def _corners(b: np.ndarray) -> np.ndarray:
-    """(P, 5) float64 xywhr -> (P, 4, 2) corners, counter-clockwise in a y-up frame for w, h >= 0."""
-    cos, sin = np.cos(b[:, 4]), np.sin(b[:, 4])
-    half_w, half_h = b[:, 2:3] / 2, b[:, 3:4] / 2
-    vec_w = np.stack((half_w * cos[:, None], half_w * sin[:, None]), -1)  # (P, 1, 2)
-    vec_h = np.stack((-half_h * sin[:, None], half_h * cos[:, None]), -1)
-    return b[:, None, :2] + _SIGNS[None, :, :1] * vec_w + _SIGNS[None, :, 1:] * vec_h
 
 
 def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -74,7 +66,7 @@ def _intersection(b1: np.ndarray, b2: np.ndarray) -> np.ndarray:
     """Intersection areas of (P, 5) x (P, 5) float64 box pairs with non-negative sizes."""
     origin = (b1[:, :2] + b2[:, :2]) / 2
     shift = np.concatenate((origin, np.zeros((len(origin), 3))), 1)
-    q1, q2 = _corners(b1 - shift), _corners(b2 - shift)
+    q1, q2 = xywhr2corners(b1 - shift, np.float64), xywhr2corners(b2 - shift, np.float64)
     tol = 1e-9 * np.maximum(b1[:, 2:4].max(1), b2[:, 2:4].max(1))
     cross_pts, cross_ok = _edge_crossings(q1, q2)
     points = np.concatenate((q1, q2, cross_pts), 1)
