@@ -15,6 +15,7 @@ DEPLOYMENT = [
     "uadlib.core.images",
     "uadlib.core.resources",
     "uadlib.runtime",
+    "uadlib.avoid",
     "uadlib.landing",
     "uadlib.road",
     "uadlib.sim",

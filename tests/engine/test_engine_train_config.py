@@ -109,7 +109,7 @@ def test_the_loss_follows_the_head():
 def test_shipped_recipes_resolve_by_name_from_any_folder(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)  # no recipes/ folder here: the name resolves to the installed recipe
     by_name, bare = read_config_file("quickstart.yaml"), read_config_file("quickstart")
-    assert by_name == bare and by_name["name"] == "quickstart" and by_name["single_cls"] is True
+    assert by_name == bare and by_name["name"] == "quickstart" and by_name["weights"] == "uad-yolov8-flight.pt"
     (tmp_path / "quickstart.yaml").write_text("epochs: 7\n")
     assert read_config_file("quickstart.yaml") == {"epochs": 7}  # a local file wins over the shipped one
 

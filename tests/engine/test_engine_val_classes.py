@@ -40,7 +40,7 @@ def _cfg(data, tmp_path, **kw):
 
 @pytest.fixture(scope="module")
 def single_cls_run(uad_4cls, tmp_path_factory):
-    """A tiny model trained with single_cls on the 4-class scenes (as recipes/quickstart.yaml does)."""
+    """A tiny model trained with single_cls on the 4-class scenes (as paper 000 trains)."""
     tmp = tmp_path_factory.mktemp("single_cls_run")
     return train(_cfg(uad_4cls, tmp, single_cls=True))
 

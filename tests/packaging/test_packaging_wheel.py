@@ -26,7 +26,9 @@ SHIPPED = {
     "uadlib/configs/models": REPO / "configs" / "models",
     "uadlib/configs/data": REPO / "configs" / "data",
     "uadlib/recipes": REPO / "recipes",
+    "uadlib/weights": REPO / "weights",
 }
+SHIPPED_PATTERNS = ("*.yaml", "*.pt")
 
 
 def _run(cmd: list[str], cwd: Path, env: dict | None = None, timeout: float = 600) -> str:
@@ -72,18 +74,18 @@ def built(tmp_path_factory) -> dict[str, Path]:
     return {"wheel": next(dist.glob("*.whl")), "sdist": next(dist.glob("*.tar.gz")), "tmp": tmp}
 
 
-def _expected_yaml() -> set[str]:
-    return {f"{dst}/{p.name}" for dst, folder in SHIPPED.items() for p in folder.glob("*.yaml")}
+def _shipped_files() -> list[tuple[str, Path]]:
+    return [(dst, p) for dst, folder in SHIPPED.items() for pat in SHIPPED_PATTERNS for p in folder.glob(pat)]
 
 
-def test_wheel_and_sdist_carry_every_shipped_yaml(built):
+def test_wheel_and_sdist_carry_every_shipped_yaml_and_checkpoint(built):
+    assert any(p.suffix == ".pt" for _, p in _shipped_files())  # the quickstart's pretrained weights
     with zipfile.ZipFile(built["wheel"]) as zf:
         in_wheel = set(zf.namelist())
-    assert _expected_yaml() - in_wheel == set()
+    assert {f"{dst}/{p.name}" for dst, p in _shipped_files()} - in_wheel == set()
     with tarfile.open(built["sdist"]) as tf:
         in_sdist = {name.split("/", 1)[1] for name in tf.getnames() if "/" in name}
-    expected_src = {str(p.relative_to(REPO)) for folder in SHIPPED.values() for p in folder.glob("*.yaml")}
-    assert expected_src - in_sdist == set()
+    assert {str(p.relative_to(REPO)) for _, p in _shipped_files()} - in_sdist == set()
 
 
 @pytest.fixture(scope="module")
@@ -135,12 +137,12 @@ def test_installed_wheel_runs_uad_info_and_a_one_epoch_training(wheel_env):
         cwd=work,
         env=env,
     )
-    # the shipped recipe resolves by name (no recipes/ folder here); the overrides keep the run tiny
-    _run(
+    # the shipped recipe resolves by name (no recipes/ folder here), and so do the shipped weights it
+    # starts from; the overrides keep the run tiny
+    out = _run(
         [
             str(bin_ / "uad-train"),
             "quickstart.yaml",
-            "model=yolov8n.yaml",
             f"data={work / 'tiny' / 'data.yaml'}",
             "epochs=1",
             "imgsz=64",
@@ -154,7 +156,9 @@ def test_installed_wheel_runs_uad_info_and_a_one_epoch_training(wheel_env):
         env=env,
     )
     args = (work / "runs" / "train" / "wheel" / "args.yaml").read_text()
-    assert "single_cls: true" in args  # taken from the shipped quickstart recipe
+    assert "weights: uad-yolov8-flight.pt" in args  # taken from the shipped quickstart recipe
+    loaded = next(line for line in out.splitlines() if "tensors loaded from" in line)
+    assert "site-packages" in loaded and loaded.rstrip().endswith("uad-yolov8-flight.pt")
     assert (work / "runs" / "train" / "wheel" / "weights" / "last.pt").is_file()
 
 

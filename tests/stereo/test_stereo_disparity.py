@@ -5,6 +5,7 @@ import pytest
 
 from uadlib.sim.stereo_scenes import FrontoParallelBox, render_rectified_pair
 from uadlib.stereo import SGBMConfig, compute_disparity, depth_from_disparity, depth_sigma
+from uadlib.stereo.disparity import block_texture
 
 F, B = 600.0, 0.12
 SIZE = (480, 360)
@@ -96,3 +97,27 @@ def test_depth_sigma_grows_quadratically():
     s = depth_sigma(np.array([5.0, 10.0]), F, B, 0.25)
     assert np.isclose(s[1] / s[0], 4.0)
     assert np.isclose(s[0], 25 * 0.25 / (F * B))
+
+
+def test_block_texture_is_the_mean_horizontal_gradient():
+    ramp = np.tile(np.arange(64, dtype=np.float64) * 3.0, (20, 1)).astype(np.uint8)  # dI/dx = 3 everywhere
+    t = block_texture(ramp, 5)
+    assert np.allclose(t[5:-5, 5:-5], 3.0)
+    assert np.allclose(block_texture(np.full((20, 64), 90, np.uint8), 5), 0.0)
+
+
+def test_min_texture_leaves_flat_regions_unmatched(scene):
+    left, right, _, disp = scene
+    flat = left.copy(), right.copy()
+    for image in flat:
+        image[:, :120] = 128  # a textureless band (a clear sky), the same in both views
+    plain = compute_disparity(*flat, SGBMConfig(num_disparities=32, block_size=5))
+    masked = compute_disparity(*flat, SGBMConfig(num_disparities=32, block_size=5, min_texture=0.5))
+    band = (slice(None), slice(40, 110))
+    assert np.isfinite(plain[band]).mean() > 0.2  # plain SGBM guesses in the band
+    assert np.isfinite(masked[band]).mean() < 0.01
+    kept = np.isfinite(masked)
+    assert np.array_equal(masked[kept], plain[kept])  # the mask only removes matches
+    assert kept[:, 200:].mean() > 0.8  # the textured part keeps its matches
+    with pytest.raises(ValueError, match="min_texture"):
+        SGBMConfig(min_texture=-1.0)

@@ -1,25 +1,32 @@
-"""The YAML files that ship inside the package: model configs, dataset configs and recipes.
+"""The files that ship inside the package: model configs, dataset configs, recipes and pretrained weights.
 
-They live at the top of the source tree (``configs/models``, ``configs/data``, ``recipes``), where
-users look for them, and are installed as the data packages ``uadlib.configs`` and
-``uadlib.recipes`` (``pyproject.toml`` maps the folders). They are found through
+They live at the top of the source tree (``configs/models``, ``configs/data``, ``recipes``,
+``weights``), where users look for them, and are installed as the data packages ``uadlib.configs``,
+``uadlib.recipes`` and ``uadlib.weights`` (``pyproject.toml`` maps the folders). They are found through
 :mod:`importlib.resources`, so the same names resolve from a checkout, an editable install, a
 wheel or a zipped site-packages alike.
 """
 
 from __future__ import annotations
 
+import os
 from importlib import resources
 from importlib.resources.abc import Traversable
+from pathlib import Path
 
-# kind -> (data package, sub-folder)
-_KINDS = {"models": ("uadlib.configs", "models"), "data": ("uadlib.configs", "data"), "recipes": ("uadlib.recipes", "")}
+# kind -> (data package, sub-folder, file suffix)
+_KINDS = {
+    "models": ("uadlib.configs", "models", ".yaml"),
+    "data": ("uadlib.configs", "data", ".yaml"),
+    "recipes": ("uadlib.recipes", "", ".yaml"),
+    "weights": ("uadlib.weights", "", ".pt"),
+}
 
 
 def shipped_dir(kind: str) -> Traversable:
-    """The folder of shipped YAML files of ``kind`` (``models``, ``data`` or ``recipes``)."""
+    """The folder of shipped files of ``kind`` (``models``, ``data``, ``recipes`` or ``weights``)."""
     try:
-        package, sub = _KINDS[kind]
+        package, sub, _ = _KINDS[kind]
     except KeyError:
         raise ValueError(f"shipped_dir: kind must be one of {', '.join(_KINDS)}, got {kind!r}") from None
     root = resources.files(package)
@@ -27,15 +34,32 @@ def shipped_dir(kind: str) -> Traversable:
 
 
 def shipped_names(kind: str) -> list[str]:
-    """Sorted file names of the shipped ``*.yaml`` files of ``kind``."""
-    return sorted(p.name for p in shipped_dir(kind).iterdir() if p.name.endswith(".yaml") and p.is_file())
+    """Sorted file names of the shipped files of ``kind`` (``*.yaml``; ``*.pt`` for weights)."""
+    suffix = _KINDS[kind][2] if kind in _KINDS else ""
+    return sorted(p.name for p in shipped_dir(kind).iterdir() if p.name.endswith(suffix) and p.is_file())
 
 
 def shipped_file(kind: str, name: str) -> Traversable | None:
-    """The shipped file ``name`` of ``kind`` (``.yaml`` may be left off), or None."""
+    """The shipped file ``name`` of ``kind`` (the suffix, ``.yaml`` or ``.pt``, may be left off), or None."""
     folder = shipped_dir(kind)
-    for candidate in (name, f"{name}.yaml"):
+    for candidate in (name, f"{name}{_KINDS[kind][2]}"):
         path = folder / candidate
         if path.is_file():
             return path
     return None
+
+
+def shipped_path(kind: str, name: str | os.PathLike) -> Path | None:
+    """A real file path of the shipped file ``name`` of ``kind`` when ``name`` is a bare file name that is
+    not a file in the working directory, else None (for readers such as ``torch.load`` that want a path).
+
+    Installed packages are plain folders, so the path is the installed file itself.
+    """
+    local = Path(name)
+    if local.parent != Path(".") or local.exists():
+        return None
+    found = shipped_file(kind, local.name)
+    if found is None:
+        return None
+    path = Path(str(found))
+    return path if path.is_file() else None

@@ -21,6 +21,7 @@ from torch import nn
 
 from uadlib.core.files import RunDirLocked, RunLock, increment_path, remove_orphan_temps, set_aside
 from uadlib.core.letterbox import round_to_stride
+from uadlib.core.resources import shipped_names, shipped_path
 from uadlib.engine import checkpoints as ck
 from uadlib.engine.config import RESUME_OVERRIDABLE, TrainConfigError, dump_config, resolve_config
 from uadlib.engine.criterion import build_criterion
@@ -510,12 +511,15 @@ def load_pretrained(model: nn.Module, path: str | Path, verbose: bool = True) ->
     """Load the tensors of a checkpoint or state dict whose names and shapes match ``model``; returns the count.
 
     ``path`` is a uadlib checkpoint or a state dict of other YOLOv8 code, bare, nested or with
-    wrapper prefixes (:func:`uadlib.models.checkpoint.read_state_dict`).
+    wrapper prefixes (:func:`uadlib.models.checkpoint.read_state_dict`), or the bare name of a checkpoint
+    shipped in ``weights/`` (``uadlib.weights``).
     """
+    path = shipped_path("weights", path) or path  # a bare name may be a checkpoint shipped with the library
     try:
         state = read_state_dict(path)
     except FileNotFoundError:
-        raise
+        known = ", ".join(shipped_names("weights")) or "none"
+        raise TrainConfigError(f"key 'weights': checkpoint not found: {path} (shipped weights: {known})") from None
     except Exception as e:  # torch raises several types for corrupt or foreign files
         why = ck.load_error_text(e)
         raise TrainConfigError(f"key 'weights': {why if str(path) in why else f'{path}: {why}'}") from None

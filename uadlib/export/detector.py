@@ -94,6 +94,20 @@ def _trained_on(source) -> dict:
     return trained_on(read_checkpoint(source))
 
 
+def _recorded_metrics(source) -> dict:
+    """The validation metrics a training checkpoint records for its weights (epoch, mAP50, ...); {} otherwise."""
+    if not isinstance(source, (str, os.PathLike)) or str(source).endswith((".yaml", ".yml")):
+        return {}
+    ckpt = read_checkpoint(source)
+    metrics = ckpt.get("metrics")
+    if not isinstance(metrics, dict) or not metrics:
+        return {}
+    out = {str(k): float(v) for k, v in metrics.items() if isinstance(v, (int, float))}
+    if isinstance(ckpt.get("epoch"), int):
+        out["epoch"] = ckpt["epoch"] + 1
+    return out
+
+
 def check_imgsz(imgsz, stride: int) -> tuple[tuple[int, int], str | None]:
     """(h, w) from an int or an (h, w) pair, each rounded up to a multiple of ``stride``; and the
     warning to give when rounding changed it."""
@@ -257,6 +271,9 @@ def export_detector_report(
     trained = _trained_on(model_or_weights)
     if trained:  # uad-val X.onnx evaluates on what the checkpoint was trained on, as uad-val X.pt does
         meta["dataset"] = trained
+    recorded = _recorded_metrics(model_or_weights)
+    if recorded:  # what the trainer measured on the validation set for the exported weights
+        meta["checkpoint_metrics"] = recorded
     friendly = copy.deepcopy(model)  # what is traced: export-friendly substitutes swapped in
     export_friendly(friendly)
     graph = HalfDetector(copy.deepcopy(friendly)) if half else friendly

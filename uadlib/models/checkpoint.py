@@ -160,3 +160,15 @@ def model_from_checkpoint(
 def load_model(path: str | os.PathLike, weights: str = "model") -> DetectionModel:
     """Rebuild the model stored in a uadlib checkpoint (``weights`` picks 'model' or 'ema')."""
     return model_from_checkpoint(read_checkpoint(path), weights, source=path)
+
+
+def release_checkpoint(src: str | os.PathLike, dst: str | os.PathLike, half: bool = True) -> Path:
+    """Write the weights-only release of a training checkpoint: no optimizer, EMA or RNG state, float
+    tensors in fp16 when ``half`` (a quarter of a ``last.pt``'s size); the model config, class names,
+    metrics, training arguments and dataset record are kept, so the file trains, validates and exports
+    like the original. Loading casts the tensors back to the model's dtype."""
+    ckpt = read_checkpoint(src)
+    ckpt.pop("train_state", None)
+    if half:
+        ckpt["model"] = {k: v.half() if v.is_floating_point() else v for k, v in ckpt["model"].items()}
+    return atomic_save(ckpt, dst)

@@ -40,6 +40,10 @@ class SGBMConfig:
         speckle_window_size: largest connected blob treated as noise and removed (0 disables).
         speckle_range: disparity variation allowed inside one blob (OpenCV multiplies it by 16).
         mode: "sgbm" (5 directions), "sgbm_3way", "hh" (8 directions, full) or "hh4".
+        min_texture: drop matches whose left block has a mean horizontal gradient |dI/dx| (3x3 Sobel,
+            grey levels per pixel) below this, as StereoBM's texture threshold does and SGBM does not: on an
+            untextured surface (a clear sky) SGBM's matches are arbitrary, many of them near. 0 keeps
+            every match.
     """
 
     min_disparity: int = 0
@@ -53,6 +57,7 @@ class SGBMConfig:
     speckle_window_size: int = 100
     speckle_range: int = 2
     mode: str = "sgbm_3way"
+    min_texture: float = 0.0
 
     def __post_init__(self) -> None:
         if self.num_disparities <= 0 or self.num_disparities % 16:
@@ -63,6 +68,8 @@ class SGBMConfig:
             raise ValueError(f"SGBMConfig.block_size must be odd and positive, got {self.block_size}")
         if self.mode not in _MODES:
             raise ValueError(f"SGBMConfig.mode must be one of {sorted(_MODES)}, got {self.mode!r}")
+        if not (np.isfinite(self.min_texture) and self.min_texture >= 0):
+            raise ValueError(f"SGBMConfig.min_texture must be finite and >= 0, got {self.min_texture}")
         p1, p2 = self.penalties(1)
         if not 0 <= p1 < p2:
             raise ValueError(f"SGBMConfig needs 0 <= p1 < p2, got p1={p1}, p2={p2}")
@@ -95,7 +102,8 @@ def compute_disparity(left: np.ndarray, right: np.ndarray, config: SGBMConfig | 
     """Disparity of a rectified pair in pixels, float32 (H, W), NaN where SGBM found no match.
 
     SGBM returns fixed-point disparities (1/16 px); values below ``min_disparity`` mark pixels that failed
-    the uniqueness, left-right or speckle checks, or lie in the unmatched left border.
+    the uniqueness, left-right or speckle checks, or lie in the unmatched left border. With
+    ``config.min_texture`` > 0, matches in textureless blocks are dropped too.
     """
     config = config or SGBMConfig()
     if left.shape != right.shape:
@@ -106,7 +114,20 @@ def compute_disparity(left: np.ndarray, right: np.ndarray, config: SGBMConfig | 
     raw = config.create(channels).compute(left, right)
     disp = raw.astype(np.float32) / 16.0
     disp[raw < config.min_disparity * 16] = np.nan
+    if config.min_texture > 0:
+        disp[block_texture(left, config.block_size) < config.min_texture] = np.nan
     return disp
+
+
+def block_texture(image: np.ndarray, block_size: int) -> np.ndarray:
+    """Mean |horizontal gradient| (3x3 Sobel, grey levels) over each pixel's ``block_size`` window, float32 (H, W).
+
+    A stereo matcher can only place a block along the row by its horizontal variation; where there is
+    none the match is a guess.
+    """
+    grey = image if image.ndim == 2 else cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
+    gradient = np.abs(cv2.Sobel(grey.astype(np.float32), cv2.CV_32F, 1, 0, ksize=3)) / 8.0
+    return cv2.blur(gradient, (block_size, block_size))
 
 
 def depth_from_disparity(

@@ -25,6 +25,7 @@ import cv2
 import numpy as np
 import yaml
 
+from .flight import FLIGHT_NAMES, flight_scene
 from .landing import LANDING_NAMES, landing_scene
 from .uad import UAD_NAMES, uad_scene
 
@@ -139,13 +140,53 @@ def make_landing_dataset(
     )
 
 
-_MAKERS: dict[str, Callable[..., Path]] = {"uad": make_uad_dataset, "landing": make_landing_dataset}
+def make_flight_dataset(
+    root: str | Path,
+    n_train: int = 400,
+    n_val: int = 100,
+    imgsz: int | tuple[int, int] | list[int] = 320,
+    seed: int = 0,
+    merge_classes: bool = False,
+    n_test: int = 0,
+    **scene_kwargs: Any,
+) -> Path:
+    """Write the flight world's obstacle dataset (classes pole, tree, car, person, or one ``obstacle``).
+
+    The images are left views of :mod:`uadlib.sim.obstacle_world`, the renderer of the closed-loop
+    flight; ``imgsz`` is the width of a 4:3 image or ``(h, w)``. ``scene_kwargs`` go to
+    :func:`uadlib.data.synth.flight_scene`. Returns the dataset YAML's path.
+    """
+    names = ["obstacle"] if merge_classes else list(FLIGHT_NAMES)
+    size = imgsz if isinstance(imgsz, int) else [int(v) for v in imgsz]
+    spec = {
+        "kind": "flight",
+        "n_train": n_train,
+        "n_val": n_val,
+        "n_test": n_test,
+        "imgsz": size,
+        "seed": seed,
+        "merge_classes": merge_classes,
+        **scene_kwargs,
+    }
+    shape = size if isinstance(size, int) else (size[0], size[1])
+
+    def scene(rng):
+        return flight_scene(rng, shape, merge_classes=merge_classes, **scene_kwargs)
+
+    return _write_dataset(Path(root), names, {"train": n_train, "val": n_val, "test": n_test}, seed, scene, spec)
+
+
+_MAKERS: dict[str, Callable[..., Path]] = {
+    "uad": make_uad_dataset,
+    "landing": make_landing_dataset,
+    "flight": make_flight_dataset,
+}
 
 
 def ensure_synth_dataset(root: str | Path, spec: dict[str, Any], yaml_file: str | Path = "<spec>") -> Path:
     """Generate the synthetic set described by ``spec`` at ``root`` unless it is already there.
 
-    ``spec`` is the ``synth:`` mapping of a dataset YAML: ``kind`` (``uad`` or ``landing``) plus
+    ``spec`` is the ``synth:`` mapping of a dataset YAML: ``kind`` (``uad``, ``landing`` or ``flight``) plus
     the writer's keyword arguments. A set generated from a different spec is regenerated; a
     folder that was not generated here is never touched.
     """

@@ -1,0 +1,134 @@
+"""One stereo frame in, one flight command out: rectify, SGBM depth, detect, range, decide (paper 000, Fig. 5).
+
+The pipeline is what ``uad-avoid`` runs on every frame, from files or in the simulator's closed loop,
+so both report the same stage timings. The detector is any callable that takes a BGR uint8 image and
+returns its detections (``uadlib.runtime.Detector`` for an exported model); it runs on the rectified
+left image, so its boxes and the depth map share one pixel grid.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from uadlib.avoid.planner import AvoidanceConfig, AvoidancePlanner, Command
+from uadlib.stereo.calibration import StereoCalibration
+from uadlib.stereo.disparity import SGBMConfig, compute_disparity, depth_from_disparity
+from uadlib.stereo.rectification import rectification_maps, rectify_pair
+
+STAGES = ("rectify", "sgbm", "detect", "plan")
+
+
+@dataclass(frozen=True)
+class FrameOutcome:
+    """What the pipeline made of one stereo frame.
+
+    Attributes:
+        command: the decision of Algorithm 1 (with the per-detection distances of Algorithm 2).
+        detections: the detector's output on ``left``.
+        left: the rectified left image (what was detected on and what overlays are drawn on).
+        depth: (H, W) metres, NaN where SGBM found no match.
+        timings: milliseconds per stage, keys ``STAGES``.
+    """
+
+    command: Command
+    detections: Sequence
+    left: np.ndarray
+    depth: np.ndarray
+    timings: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def total_ms(self) -> float:
+        return float(sum(self.timings.values()))
+
+
+def default_sgbm(calibration: StereoCalibration, nearest_m: float = 1.0, channels: int = 3) -> SGBMConfig:
+    """SGBM settings for ranging: a disparity range that reaches ``nearest_m`` (f·B/Z rounded up to a
+    multiple of 16), smoothness penalties P1 = 8·cn, P2 = 32·cn, and no matches in textureless blocks.
+
+    OpenCV's usual penalties (8·cn·b², 32·cn·b²) snap smooth surfaces to whole-pixel disparities, up to
+    0.25 px off, which alone costs 3-4 % of range at 8-10 m with a 0.12 m baseline; the smaller ones
+    keep the sub-pixel disparity within 1/16 px on the textured surfaces measured in docs/avoid.md.
+    SGBM also matches a clear sky, arbitrarily and often near, which keeps the planner slowing and
+    hovering under open sky (docs/flight.md); blocks with a mean horizontal gradient under 0.5 grey
+    levels per pixel are left unmatched.
+    """
+    d_max = calibration.focal_px * calibration.baseline / max(nearest_m, 1e-3)
+    return SGBMConfig(
+        num_disparities=int(np.ceil((d_max + 1) / 16.0) * 16),
+        block_size=5,
+        p1=8 * channels,
+        p2=32 * channels,
+        min_texture=0.5,
+    )
+
+
+def stereo_depth(left: np.ndarray, right: np.ndarray, calibration: StereoCalibration, sgbm: SGBMConfig) -> np.ndarray:
+    """Depth (H, W) metres of a rectified pair, NaN where SGBM found no match: the pipeline's depth stage."""
+    disparity = compute_disparity(left, right, sgbm)
+    return depth_from_disparity(disparity, calibration.focal_px, calibration.baseline)
+
+
+def _is_ideal(calibration: StereoCalibration) -> bool:
+    """True when the images are already rectified (no distortion, no rotation): remapping would be a no-op."""
+    return (
+        not np.any(calibration.D1)
+        and not np.any(calibration.D2)
+        and np.allclose(calibration.R1, np.eye(3))
+        and np.allclose(calibration.R2, np.eye(3))
+        and np.allclose(calibration.K1, calibration.P1[:, :3])
+        and np.allclose(calibration.K2, calibration.P2[:, :3])
+    )
+
+
+class AvoidancePipeline:
+    """Rectify -> SGBM depth -> detect -> Algorithms 2 and 1, with per-stage timings.
+
+    Args:
+        detector: callable ``image (H, W, 3) uint8 BGR -> list of detections`` (objects with ``xyxy``
+            and ``name``), e.g. :class:`uadlib.runtime.Detector`.
+        calibration: the stereo rig; its rectified left camera (``P1``) is the planner's camera.
+        config: the planner's thresholds and sizes.
+        sgbm: SGBM settings (default: :func:`default_sgbm`, range down to 1 m).
+    """
+
+    def __init__(
+        self,
+        detector: Callable[[np.ndarray], Sequence],
+        calibration: StereoCalibration,
+        config: AvoidanceConfig | None = None,
+        sgbm: SGBMConfig | None = None,
+    ):
+        self.detector = detector
+        self.calibration = calibration
+        self.planner = AvoidancePlanner(calibration, config or AvoidanceConfig())
+        self.sgbm = sgbm or default_sgbm(calibration)
+        self._maps = None if _is_ideal(calibration) else rectification_maps(calibration)
+
+    def __call__(self, left: np.ndarray, right: np.ndarray) -> FrameOutcome:
+        w, h = self.calibration.image_size
+        for name, image in (("left", left), ("right", right)):
+            if image.shape[:2] != (h, w):
+                raise ValueError(
+                    f"{name} image is {image.shape[1]}x{image.shape[0]} but the calibration is for {w}x{h} images"
+                )
+        timings: dict[str, float] = {}
+        t = time.perf_counter()
+        if self._maps is not None:
+            left, right = rectify_pair(left, right, self._maps)
+        timings["rectify"], t = _lap(t)
+        depth = stereo_depth(left, right, self.calibration, self.sgbm)
+        timings["sgbm"], t = _lap(t)
+        detections = self.detector(left)
+        timings["detect"], t = _lap(t)
+        command = self.planner.step(detections, depth)
+        timings["plan"], _ = _lap(t)
+        return FrameOutcome(command, detections, left, depth, timings)
+
+
+def _lap(start: float) -> tuple[float, float]:
+    now = time.perf_counter()
+    return (now - start) * 1e3, now

@@ -1,0 +1,116 @@
+"""What ``uad-avoid`` writes for a run: one JSON command per frame, overlay images or a video, a summary.
+
+Layout of the run folder::
+
+    commands.jsonl      one line per frame: {"frame": name, "command": {...}, "detections": [...], "timings_ms": {...}}
+    overlays/NAME.jpg   the decision drawn on the rectified left image (or overlay.mp4 with ``video=True``)
+    summary.json        frames, commands per action, mean milliseconds per stage, frames per second
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections import Counter
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+
+from uadlib.avoid.overlay import draw_decision
+from uadlib.avoid.pipeline import STAGES, FrameOutcome
+from uadlib.core.files import atomic_write
+
+
+def _detection_record(det: Any, distance: float) -> dict:
+    record = det.to_dict() if hasattr(det, "to_dict") else {"name": det.name, "xyxy": [float(v) for v in det.xyxy]}
+    record["distance_m"] = round(distance, 3) if math.isfinite(distance) else None
+    return record
+
+
+def frame_record(name: str, outcome: FrameOutcome) -> dict:
+    """The JSON-ready record of one frame (NaN written as null)."""
+    distances = list(outcome.command.distances) + [math.nan] * len(outcome.detections)
+    return {
+        "frame": name,
+        "command": outcome.command.to_dict(),
+        "detections": [_detection_record(d, float(r)) for d, r in zip(outcome.detections, distances)],
+        "timings_ms": {k: round(v, 2) for k, v in outcome.timings.items()},
+    }
+
+
+class AvoidRecorder:
+    """Writes a run's frames into ``save_dir`` and keeps the totals for its summary."""
+
+    def __init__(self, save_dir: str | Path, draw: bool = True, video: bool = False, fps: float = 5.0):
+        self.save_dir = Path(save_dir)
+        self.save_dir.mkdir(parents=True, exist_ok=True)
+        self.draw, self.video, self.fps = draw, video, fps
+        self.actions: Counter[str] = Counter()
+        self.stage_ms = dict.fromkeys(STAGES, 0.0)
+        self.frames = 0
+        self.skipped: list[str] = []
+        self._jsonl = (self.save_dir / "commands.jsonl").open("w", encoding="utf-8")
+        self._writer: cv2.VideoWriter | None = None
+        self.overlay_path: Path | None = None
+
+    def skip(self, name: str, problem: str) -> None:
+        self.skipped.append(f"{name}: {problem}")
+
+    def write(self, name: str, outcome: FrameOutcome) -> dict:
+        """Record one frame; returns its JSON record."""
+        record = frame_record(name, outcome)
+        self._jsonl.write(json.dumps(record) + "\n")
+        self._jsonl.flush()
+        self.frames += 1
+        self.actions[outcome.command.action] += 1
+        for k in STAGES:
+            self.stage_ms[k] += outcome.timings.get(k, 0.0)
+        if self.draw:
+            self._draw(name, draw_decision(outcome.left, outcome.detections, outcome.command))
+        return record
+
+    def _draw(self, name: str, image: np.ndarray) -> None:
+        if not self.video:
+            folder = self.save_dir / "overlays"
+            folder.mkdir(exist_ok=True)
+            ok, buf = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, 90])
+            if ok:
+                (folder / f"{name}.jpg").write_bytes(buf.tobytes())
+            self.overlay_path = folder
+            return
+        if self._writer is None:
+            h, w = image.shape[:2]
+            path = self.save_dir / "overlay.mp4"
+            writer = cv2.VideoWriter(str(path), cv2.VideoWriter.fourcc(*"mp4v"), self.fps, (w, h))
+            if not writer.isOpened():  # no MPEG-4 encoder in this OpenCV build: Motion-JPEG AVI
+                path = path.with_suffix(".avi")
+                writer = cv2.VideoWriter(str(path), cv2.VideoWriter.fourcc(*"MJPG"), self.fps, (w, h))
+            self._writer, self.overlay_path = writer, path
+        self._writer.write(image)
+
+    def summary(self, **extra: Any) -> dict:
+        """Frames, skipped inputs, commands per action, mean ms per stage and the pipeline's frames per second."""
+        n = max(self.frames, 1)
+        mean = {k: round(v / n, 2) for k, v in self.stage_ms.items()}
+        total = sum(mean.values())
+        return {
+            "frames": self.frames,
+            "skipped": list(self.skipped),
+            "actions": dict(self.actions),
+            "mean_ms": {**mean, "total": round(total, 2)},
+            "pipeline_fps": round(1e3 / total, 2) if total > 0 else None,
+            **extra,
+        }
+
+    def close(self, **extra: Any) -> dict:
+        """Finish the files; writes and returns the summary."""
+        self._jsonl.close()
+        if self._writer is not None:
+            self._writer.release()
+            self._writer = None
+        summary = self.summary(**extra)
+        with atomic_write(self.save_dir / "summary.json", "w", fsync=False, encoding="utf-8") as f:
+            f.write(json.dumps(summary, indent=2) + "\n")
+        return summary
