@@ -79,3 +79,44 @@ def test_read_state_dict_takes_a_uadlib_checkpoints_weights_and_refuses_other_ob
     torch.save(torch.zeros(3), tmp_path / "tensor.pt")
     with pytest.raises(ValueError, match="not a state dict"):
         read_state_dict(tmp_path / "tensor.pt")
+
+
+def test_a_release_checkpoint_is_fp16_weights_only_and_loads_back(tmp_path, tiny_model):
+    from uadlib.models.checkpoint import load_model, read_checkpoint, release_checkpoint, save_checkpoint
+
+    torch.manual_seed(0)
+    model = build_model(tiny_model(), nc=2)
+    full = save_checkpoint(
+        tmp_path / "best.pt", model, epoch=4, metrics={"map50": 0.5}, train_state={"optimizer": {"x": torch.ones(9)}}
+    )
+    out = release_checkpoint(full, tmp_path / "release.pt")
+    ckpt = read_checkpoint(out)
+    assert "train_state" not in ckpt and ckpt["metrics"] == {"map50": 0.5} and ckpt["epoch"] == 4
+    assert all(v.dtype == torch.float16 for v in ckpt["model"].values() if v.is_floating_point())
+    back = load_model(out)
+    for k, v in model.state_dict().items():
+        got = back.state_dict()[k]
+        assert got.dtype == v.dtype  # cast back to the model's dtype
+        assert torch.allclose(got.float(), v.float(), rtol=1e-3, atol=1e-3)
+
+
+def test_shipped_weights_resolve_by_bare_name(tmp_path, monkeypatch):
+    from uadlib.core.resources import shipped_names, shipped_path
+
+    monkeypatch.chdir(tmp_path)
+    names = shipped_names("weights")
+    assert "uad-yolov8-flight.pt" in names
+    path = shipped_path("weights", "uad-yolov8-flight.pt")
+    assert path is not None and path.is_file() and shipped_path("weights", "uad-yolov8-flight") == path
+    assert shipped_path("weights", "nope.pt") is None
+    assert shipped_path("weights", "sub/uad-yolov8-flight.pt") is None  # a path is a path, never a name
+    (tmp_path / "uad-yolov8-flight.pt").write_bytes(b"local")
+    assert shipped_path("weights", "uad-yolov8-flight.pt") is None  # a local file wins
+
+
+def test_pretrained_weights_that_do_not_exist_name_the_shipped_ones(tmp_path, tiny_model):
+    from uadlib.engine.config import TrainConfigError
+
+    expect = r"checkpoint not found: .*nope\.pt \(shipped weights: .*uad-yolov8-flight"
+    with pytest.raises(TrainConfigError, match=expect):
+        load_pretrained(build_model(tiny_model(), nc=2), tmp_path / "nope.pt", verbose=False)

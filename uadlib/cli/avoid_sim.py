@@ -89,7 +89,7 @@ def run_sim(args, save_dir: Path, config: AvoidanceConfig, make_detector, emit) 
         + (f"; top view {plotted}" if plotted else ""),
     ]
     if truth is None:
-        size = Path(args.model).stat().st_size / 2**20
+        size = Path(args.model).stat().st_size / 1e6  # MB as uad-export and the profiler count them
         recorded = (getattr(detector, "metadata", None) or {}).get("checkpoint_metrics") or {}
         detect_ms = recorder.summary()["mean_ms"]["detect"]
         line = f"detector: {Path(args.model).name}, {size:.2f} MB, {1e3 / max(detect_ms, 1e-6):.1f} frames/s"
