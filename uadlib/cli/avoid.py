@@ -19,34 +19,9 @@ import sys
 import time
 from pathlib import Path
 
+from uadlib.cli.args import OneLineParser, positive_int, unit_interval
+
 PROG = "uad-avoid"
-
-
-class _Parser(argparse.ArgumentParser):
-    """argparse that reports a bad command line in one line (exit status 2), without the usage block."""
-
-    def error(self, message: str):
-        self.exit(2, f"{self.prog}: {message} (see --help)\n")
-
-
-def _unit(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number in [0, 1], got {text!r}") from None
-    if not 0 <= value <= 1:
-        raise argparse.ArgumentTypeError(f"expected a number in [0, 1], got {text}")
-    return value
-
-
-def _positive(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text}")
-    return value
 
 
 def _kind(text: str) -> tuple[str, str]:
@@ -57,7 +32,7 @@ def _kind(text: str) -> tuple[str, str]:
 
 
 def _parser() -> argparse.ArgumentParser:
-    ap = _Parser(prog=PROG, description=__doc__.splitlines()[0])
+    ap = OneLineParser(prog=PROG, description=__doc__.splitlines()[0])
     ap.add_argument("left", nargs="?", help="left image, video or folder of images")
     ap.add_argument("right", nargs="?", help="right image, video or folder of images")
     ap.add_argument("--model", help="ONNX detector exported by uad-export")
@@ -66,10 +41,10 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--truth", action="store_true", help="--sim: ground-truth detections instead of --model")
     ap.add_argument("--seed", type=int, default=0, help="--sim: course seed (default 0)")
     ap.add_argument("--save-frames", action="store_true", help="--sim: also write the rendered pairs and calib.yaml")
-    ap.add_argument("--max-steps", type=_positive, default=None, help="--sim: end the flight after this many frames")
-    ap.add_argument("--conf", type=_unit, default=0.25, help="detection confidence threshold (default 0.25)")
-    ap.add_argument("--iou", type=_unit, default=0.7, help="NMS IoU threshold (default 0.7)")
-    ap.add_argument("--threads", type=_positive, default=None, help="onnxruntime intra-op threads")
+    ap.add_argument("--max-steps", type=positive_int, default=None, help="--sim: end the flight after this many frames")
+    ap.add_argument("--conf", type=unit_interval, default=0.25, help="detection confidence threshold (default 0.25)")
+    ap.add_argument("--iou", type=unit_interval, default=0.7, help="NMS IoU threshold (default 0.7)")
+    ap.add_argument("--threads", type=positive_int, default=None, help="onnxruntime intra-op threads")
     ap.add_argument(
         "--kind",
         type=_kind,

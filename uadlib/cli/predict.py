@@ -13,34 +13,9 @@ import sys
 import warnings
 from pathlib import Path
 
+from uadlib.cli.args import OneLineParser, positive_int, unit_interval
+
 PROG = "uad-predict"
-
-
-class _Parser(argparse.ArgumentParser):
-    """argparse that reports a bad command line in one line (exit status 2), without the usage block."""
-
-    def error(self, message: str):
-        self.exit(2, f"{self.prog}: {message} (see --help)\n")
-
-
-def _unit(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number in [0, 1], got {text!r}") from None
-    if not 0 <= value <= 1:
-        raise argparse.ArgumentTypeError(f"expected a number in [0, 1], got {text}")
-    return value
-
-
-def _positive(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text}")
-    return value
 
 
 def _classes(text: str) -> list[int]:
@@ -51,21 +26,21 @@ def _classes(text: str) -> list[int]:
 
 
 def _parser() -> argparse.ArgumentParser:
-    ap = _Parser(prog=PROG, description=__doc__.splitlines()[0])
+    ap = OneLineParser(prog=PROG, description=__doc__.splitlines()[0])
     ap.add_argument("source", help="an image, a folder of images/videos, a glob pattern ('imgs/*.jpg') or a video")
     ap.add_argument("--model", required=True, help="ONNX file exported by uadlib (.onnx) or uadlib checkpoint (.pt)")
-    ap.add_argument("--conf", type=_unit, default=0.25, help="confidence threshold (default 0.25)")
-    ap.add_argument("--iou", type=_unit, default=0.7, help="NMS IoU threshold (default 0.7)")
+    ap.add_argument("--conf", type=unit_interval, default=0.25, help="confidence threshold (default 0.25)")
+    ap.add_argument("--iou", type=unit_interval, default=0.7, help="NMS IoU threshold (default 0.7)")
     ap.add_argument(
         "--imgsz",
-        type=_positive,
+        type=positive_int,
         default=None,
         help=".pt: square input size (default: the training size); .onnx: must equal the exported size",
     )
     ap.add_argument("--device", default="cpu", help="cpu, cuda or cuda:N (default cpu)")
-    ap.add_argument("--threads", type=_positive, default=None, help="intra-op threads (default: the runtime's)")
-    ap.add_argument("--batch", type=_positive, default=8, help="images per model call for dynamic-batch models")
-    ap.add_argument("--max-det", type=_positive, default=300, help="detections kept per image (default 300)")
+    ap.add_argument("--threads", type=positive_int, default=None, help="intra-op threads (default: the runtime's)")
+    ap.add_argument("--batch", type=positive_int, default=8, help="images per model call for dynamic-batch models")
+    ap.add_argument("--max-det", type=positive_int, default=300, help="detections kept per image (default 300)")
     ap.add_argument("--classes", type=_classes, nargs="+", default=None, metavar="ID", help="keep only these class ids")
     ap.add_argument("--agnostic", action="store_true", help="class-agnostic NMS")
     ap.add_argument(
