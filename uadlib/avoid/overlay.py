@@ -30,6 +30,12 @@ def command_text(command: Command) -> str:
     return text
 
 
+def detection_distances(command: Command, n: int) -> list[float]:
+    """Algorithm 2's distance of each of ``n`` detections (NaN for any the command did not range)."""
+    known = list(command.distances[:n])
+    return known + [math.nan] * (n - len(known))
+
+
 def _rect(img: np.ndarray, box, colour, thickness: int) -> None:
     x1, y1, x2, y2 = (int(round(float(v))) for v in box)
     cv2.rectangle(img, (x1, y1), (x2, y2), colour, thickness, cv2.LINE_AA)
@@ -66,8 +72,7 @@ def draw_decision(image: np.ndarray, detections: Sequence, command: Command) -> 
     if command.safe_centre is not None:
         _star(img, command.safe_centre, 4 + 3 * thick, GREEN)
     _rect(img, command.centre_region, RED, thick)
-    distances = list(command.distances) + [float("nan")] * max(0, len(detections) - len(command.distances))
-    for det, dist in zip(detections, distances):
+    for det, dist in zip(detections, detection_distances(command, len(detections))):
         _rect(img, det.xyxy, BOX, thick)
         label = f"{det.name} {dist:.2f} m" if math.isfinite(dist) else f"{det.name} -"
         _label(img, label, (int(det.xyxy[0]), int(det.xyxy[1]) - 1), BOX, scale)

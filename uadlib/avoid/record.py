@@ -18,7 +18,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from uadlib.avoid.overlay import draw_decision
+from uadlib.avoid.overlay import detection_distances, draw_decision
 from uadlib.avoid.pipeline import STAGES, FrameOutcome
 from uadlib.core.files import atomic_write
 
@@ -31,7 +31,7 @@ def _detection_record(det: Any, distance: float) -> dict:
 
 def frame_record(name: str, outcome: FrameOutcome) -> dict:
     """The JSON-ready record of one frame (NaN written as null)."""
-    distances = list(outcome.command.distances) + [math.nan] * len(outcome.detections)
+    distances = detection_distances(outcome.command, len(outcome.detections))
     return {
         "frame": name,
         "command": outcome.command.to_dict(),

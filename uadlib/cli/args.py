@@ -1,4 +1,5 @@
-"""What the command lines share: a parser that reports a bad command line in one line, and argument types."""
+"""What the command lines share: a parser that reports a bad command line in one line, argument types and
+the run-folder options."""
 
 from __future__ import annotations
 
@@ -32,3 +33,10 @@ def positive_int(text: str) -> int:
     if value < 1:
         raise argparse.ArgumentTypeError(f"expected a positive integer, got {text}")
     return value
+
+
+def add_run_folder_arguments(ap: argparse.ArgumentParser, project: str) -> None:
+    """--project, --name and --exist-ok: where a command's run folder goes (``project/name``, incremented)."""
+    ap.add_argument("--project", default=project, help=f"folder of run directories (default {project})")
+    ap.add_argument("--name", default="exp", help="run name; exp, exp2, ... (default exp)")
+    ap.add_argument("--exist-ok", action="store_true", help="reuse project/name instead of incrementing")

@@ -19,7 +19,7 @@ import sys
 import time
 from pathlib import Path
 
-from uadlib.cli.args import OneLineParser, positive_int, unit_interval
+from uadlib.cli.args import OneLineParser, add_run_folder_arguments, positive_int, unit_interval
 
 PROG = "uad-avoid"
 
@@ -55,9 +55,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     ap.add_argument("--video", action="store_true", help="write overlay.mp4 instead of one overlay image per frame")
     ap.add_argument("--no-draw", action="store_true", help="write no overlays")
-    ap.add_argument("--project", default="runs/avoid", help="folder of run directories (default runs/avoid)")
-    ap.add_argument("--name", default="exp", help="run name; exp, exp2, ... (default exp)")
-    ap.add_argument("--exist-ok", action="store_true", help="reuse project/name instead of incrementing")
+    add_run_folder_arguments(ap, "runs/avoid")
     ap.add_argument("--quiet", action="store_true", help="no per-frame JSON on stdout, no progress bar")
     return ap
 

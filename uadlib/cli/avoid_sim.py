@@ -101,12 +101,11 @@ def run_sim(args, save_dir: Path, config: AvoidanceConfig, make_detector, emit) 
 
 
 def _plot(result, path: Path) -> Path | None:
-    try:
-        from uadlib.sim.flight_plots import plot_flight
-    except ImportError:
-        return None
+    """The flight's top view, or None without matplotlib (an optional dependency)."""
+    from uadlib.sim.flight_plots import plot_flight
+
     try:
         plot_flight(result, path, title=f"course {result.course.seed}: {result.outcome}")
-    except ImportError:  # matplotlib is optional
+    except ImportError:
         return None
     return path

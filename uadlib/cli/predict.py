@@ -13,7 +13,7 @@ import sys
 import warnings
 from pathlib import Path
 
-from uadlib.cli.args import OneLineParser, positive_int, unit_interval
+from uadlib.cli.args import OneLineParser, add_run_folder_arguments, positive_int, unit_interval
 
 PROG = "uad-predict"
 
@@ -52,9 +52,7 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--save-conf", action="store_true", help="append the confidence to each label line")
     ap.add_argument("--save-json", action="store_true", help="write predictions.json")
     ap.add_argument("--no-draw", action="store_true", help="do not write annotated images and videos")
-    ap.add_argument("--project", default="runs/predict", help="folder of run directories (default runs/predict)")
-    ap.add_argument("--name", default="exp", help="run name; exp, exp2, ... (default exp)")
-    ap.add_argument("--exist-ok", action="store_true", help="reuse project/name instead of incrementing")
+    add_run_folder_arguments(ap, "runs/predict")
     ap.add_argument("--quiet", action="store_true", help="no progress bar")
     return ap
 

@@ -123,3 +123,26 @@ def polygon_area(corners: np.ndarray) -> np.ndarray:
     """(n, k, 2) polygons -> (n,) absolute shoelace area."""
     x, y = corners[..., 0], corners[..., 1]
     return 0.5 * np.abs((x * np.roll(y, -1, axis=1) - np.roll(x, -1, axis=1) * y).sum(axis=1))
+
+
+def instance_boxes(idmap: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Tight pixel boxes of ids 1..n in an id (instance) map, vectorised: the labels of the synthetic
+    scenes and the visible boxes of the simulator's obstacles.
+
+    Returns ``(xyxy (n, 4) float32 in edge coordinates, pixel counts (n,))``; absent ids get
+    count 0 (and a meaningless box).
+    """
+    h, w = idmap.shape
+    counts = np.bincount(idmap.ravel(), minlength=n + 1)[1 : n + 1]
+    cols = np.zeros((n + 1, w), bool)
+    rows = np.zeros((n + 1, h), bool)
+    ys, xs = np.nonzero(idmap)
+    ids = idmap[ys, xs]
+    cols[ids, xs] = True
+    rows[ids, ys] = True
+    cols, rows = cols[1:], rows[1:]
+    x1 = cols.argmax(1)
+    x2 = w - cols[:, ::-1].argmax(1)
+    y1 = rows.argmax(1)
+    y2 = h - rows[:, ::-1].argmax(1)
+    return np.stack((x1, y1, x2, y2), 1).astype(np.float32), counts

@@ -35,8 +35,8 @@ def shipped_dir(kind: str) -> Traversable:
 
 def shipped_names(kind: str) -> list[str]:
     """Sorted file names of the shipped files of ``kind`` (``*.yaml``; ``*.pt`` for weights)."""
-    suffix = _KINDS[kind][2] if kind in _KINDS else ""
-    return sorted(p.name for p in shipped_dir(kind).iterdir() if p.name.endswith(suffix) and p.is_file())
+    folder = shipped_dir(kind)  # checks the kind
+    return sorted(p.name for p in folder.iterdir() if p.name.endswith(_KINDS[kind][2]) and p.is_file())
 
 
 def shipped_file(kind: str, name: str) -> Traversable | None:

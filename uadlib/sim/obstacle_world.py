@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from uadlib.core.boxes import instance_boxes as tight_boxes
 from uadlib.sim import obstacle_textures as tex
 from uadlib.sim.obstacle_geometry import (
     BOX,
@@ -1069,28 +1070,15 @@ def instance_boxes(
     Returns ``(boxes (M, 4) xyxy edge coordinates, indices (M,), pixel counts (M,), min depth (M,))``
     for the ids with at least ``min_pixels`` pixels, in increasing index order.
     """
-    h, w = instance.shape
-    ids = instance.ravel()
-    counts = np.bincount(ids, minlength=n + 1)[1 : n + 1]
+    all_boxes, counts = tight_boxes(instance, n)
     keep = np.flatnonzero(counts >= max(1, min_pixels))
     if keep.size == 0:
         return np.zeros((0, 4)), np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0)
-    on = ids > 0
-    pix = np.flatnonzero(on)
-    obj = ids[pix] - 1
-    ys, xs = pix // w, pix % w
-    x1 = np.full(n, w, np.int64)
-    y1 = np.full(n, h, np.int64)
-    x2 = np.full(n, -1, np.int64)
-    y2 = np.full(n, -1, np.int64)
+    ids = instance.ravel()
+    pix = np.flatnonzero(ids > 0)
     near = np.full(n, np.inf)
-    np.minimum.at(x1, obj, xs)
-    np.minimum.at(y1, obj, ys)
-    np.maximum.at(x2, obj, xs)
-    np.maximum.at(y2, obj, ys)
-    np.minimum.at(near, obj, depth.ravel()[pix])
-    boxes = np.stack([x1, y1, x2 + 1, y2 + 1], axis=1).astype(np.float64)[keep]
-    return boxes, keep.astype(np.int64), counts[keep].astype(np.int64), near[keep]
+    np.minimum.at(near, ids[pix] - 1, depth.ravel()[pix])
+    return all_boxes[keep].astype(np.float64), keep.astype(np.int64), counts[keep].astype(np.int64), near[keep]
 
 
 def render_stereo(

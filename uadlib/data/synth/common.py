@@ -11,6 +11,8 @@ import colorsys
 import cv2
 import numpy as np
 
+from uadlib.core.boxes import instance_boxes  # noqa: F401  (the scenes' label boxes; kept importable here)
+
 SHIFT = 4  # fixed-point bits for OpenCV drawing: sub-pixel shapes, so small objects scale smoothly
 _ONE = 1 << SHIFT
 
@@ -137,28 +139,6 @@ class Painter:
         n = np.array([-d[1], d[0]]) / (np.hypot(*d) + 1e-9)
         p0, p1 = np.array([x0, y0]), np.array([x1, y1])
         self.poly([p0 + n * w0 / 2, p1 + n * w1 / 2, p1 - n * w1 / 2, p0 - n * w0 / 2], colour, inst)
-
-
-def instance_boxes(idmap: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """Tight pixel boxes of ids 1..n in an id map, vectorised.
-
-    Returns ``(xyxy (n, 4) float32 in edge coordinates, pixel counts (n,))``; absent ids get
-    count 0 (and a meaningless box).
-    """
-    h, w = idmap.shape
-    counts = np.bincount(idmap.ravel(), minlength=n + 1)[1 : n + 1]
-    cols = np.zeros((n + 1, w), bool)
-    rows = np.zeros((n + 1, h), bool)
-    ys, xs = np.nonzero(idmap)
-    ids = idmap[ys, xs]
-    cols[ids, xs] = True
-    rows[ids, ys] = True
-    cols, rows = cols[1:], rows[1:]
-    x1 = cols.argmax(1)
-    x2 = w - cols[:, ::-1].argmax(1)
-    y1 = rows.argmax(1)
-    y2 = h - rows[:, ::-1].argmax(1)
-    return np.stack((x1, y1, x2, y2), 1).astype(np.float32), counts
 
 
 def motion_blur(img: np.ndarray, length: int, angle_deg: float) -> np.ndarray:
