@@ -109,6 +109,7 @@ def test_sim_flies_the_pipeline_in_closed_loop(model, tmp_path, capsys, truth):
         ("steps_without_sim", "--max-steps applies to --sim only"),
         ("no_inputs", "give LEFT and RIGHT"),
         ("bad_kind", "CLASS=KIND"),
+        ("calib_of_another_size", "calibration is for 320x240"),
     ],
 )
 def test_bad_input_gets_one_line_and_status_2(model, stereo_dir, tmp_path, capsys, case, expect):
@@ -128,7 +129,9 @@ def test_bad_input_gets_one_line_and_status_2(model, stereo_dir, tmp_path, capsy
         "steps_without_sim": [left, right, "--max-steps", "3", "--model", str(model), "--calib", calib],
         "no_inputs": ["--model", str(model)],
         "bad_kind": [left, right, "--model", str(model), "--calib", calib, "--kind", "pole"],
+        "calib_of_another_size": [left, right, "--model", str(model), "--calib", str(tmp_path / "big.yaml"), "--quiet"],
     }[case]
+    save_calibration(StereoRig().scaled(320, 240).calibration(), tmp_path / "big.yaml")
     with pytest.raises(SystemExit) as exit_info:
         raise SystemExit(main([*args, "--project", str(tmp_path / "runs")]))
     err = capsys.readouterr().err.strip()

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from uadlib.avoid.planner import AvoidanceConfig, AvoidancePlanner, Command
+from uadlib.runtime.errors import RuntimeInputError
 from uadlib.stereo.calibration import StereoCalibration
 from uadlib.stereo.disparity import SGBMConfig, compute_disparity, depth_from_disparity
 from uadlib.stereo.rectification import rectification_maps, rectify_pair
@@ -112,7 +113,7 @@ class AvoidancePipeline:
         w, h = self.calibration.image_size
         for name, image in (("left", left), ("right", right)):
             if image.shape[:2] != (h, w):
-                raise ValueError(
+                raise RuntimeInputError(
                     f"{name} image is {image.shape[1]}x{image.shape[0]} but the calibration is for {w}x{h} images"
                 )
         timings: dict[str, float] = {}
