@@ -5,7 +5,7 @@ import pytest
 import yaml
 
 from uadlib.ablate import RecipeError, Settings, arm_config, parse_recipe, read_recipe
-from uadlib.ablate.plan import differences, fingerprint, make_settings, results_dir
+from uadlib.ablate.plan import apply_settings, differences, fingerprint, make_settings, results_dir
 from uadlib.core.resources import shipped_file, shipped_names
 from uadlib.models.zoo import locate
 
@@ -48,6 +48,19 @@ def test_fingerprint_and_folders(tmp_path):
     assert differences(cfg, {**cfg, "epochs": 2}) == ["epochs: 1 -> 2"]
     assert results_dir(recipe, Settings()).as_posix() == "runs/ablate/micro"
     assert results_dir(recipe, make_settings(recipe, True, True, ["epochs=3"])).name == "micro-quick-paper-epochs3"
+
+
+def test_seeds_replace_the_recipes(tmp_path):
+    recipe = parse_recipe(micro_recipe(tmp_path, ARMS, seeds=[0, 1, 2]), where="r.yaml")
+    assert apply_settings(recipe, make_settings(recipe)).seeds == (0, 1, 2)
+    for given, seeds, folder in [(1, (0,), "micro-seeds1"), ("2", (0, 1), "micro-seeds2"), ("4,7", (4, 7), "micro-seeds4.7")]:
+        settings = make_settings(recipe, seeds=given)
+        assert apply_settings(recipe, settings).seeds == seeds
+        assert results_dir(recipe, settings).name == folder  # each set of seeds gets its own folder
+    assert apply_settings(recipe, make_settings(recipe, quick=True, seeds="4,7")).seeds == (4,)  # --quick: the first
+    for bad in ["0", "x", "1,1", "-2", "3,"]:
+        with pytest.raises(RecipeError, match="--seeds"):
+            make_settings(recipe, seeds=bad)
 
 
 BAD = [

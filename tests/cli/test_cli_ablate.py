@@ -52,6 +52,7 @@ def test_bad_options_exit_2(recipe, tmp_path, capsys):
     _one_line_error(capsys, main([str(tmp_path / "nope.yaml")]), "nope.yaml", "neither a file nor a shipped recipe")
     _one_line_error(capsys, main([str(recipe), "--arm", "c", "--project", str(tmp_path)]), "no arm 'c'")
     _one_line_error(capsys, main([str(recipe), "--set", "epochz=3", "--project", str(tmp_path)]), "'epochz'")
+    _one_line_error(capsys, main([str(recipe), "--seeds", "a,b", "--project", str(tmp_path)]), "--seeds", "'a,b'")
     with pytest.raises(SystemExit) as e:
         main([str(recipe), "--jobs", "0"])
     _one_line_error(capsys, e.value.code, "--jobs", "expected a positive integer")
@@ -69,6 +70,12 @@ def test_emit_slurm(recipe, tmp_path, capsys):
     lo, hi = map(int, re.search(r"--array=(\d+)-(\d+)", text).groups())
     assert hi - lo + 1 == len(RECIPE["arms"]) and "ARMS=(a b)" in text
     assert f"uad-ablate {recipe.resolve()} --project" in text and "--quick" in text
+
+
+def test_emit_passes_the_seeds_on(recipe, tmp_path, capsys):
+    assert main([str(recipe), "--emit", "slurm", "--seeds", "2,5", "--project", str(tmp_path)]) == 0
+    text = (tmp_path / "cli-seeds2.5" / "slurm.sh").read_text()
+    assert "--seeds 2,5" in text  # every array task trains the same seeds
 
 
 def test_shipped_recipe_by_name(tmp_path, capsys):

@@ -24,6 +24,8 @@ def _command(recipe: Recipe, results: Path, settings: Settings, recipe_ref: str)
         args.append("--paper-data")
     for key, value in settings.overrides:
         args += ["--set", shlex.quote(f"{key}={value}")]
+    if settings.seeds is not None:
+        args += ["--seeds", ",".join(map(str, settings.seeds))]
     return args
 
 

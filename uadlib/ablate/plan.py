@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from uadlib.ablate.recipe import RUN_DEFAULTS, Arm, Recipe, RecipeError, split_keys
+from uadlib.ablate.recipe import RUN_DEFAULTS, Arm, Recipe, RecipeError, parse_seeds, split_keys
 from uadlib.engine.config import RESUME_OVERRIDABLE, TrainConfigError, parse_overrides, resolve_config
 from uadlib.models.builder import ConfigError
 from uadlib.models.zoo import resolve_config as resolve_model
@@ -29,11 +29,13 @@ RUN_KEYS = (*RESUME_OVERRIDABLE, "project", "name", "exist_ok")
 @dataclass(frozen=True)
 class Settings:
     """How a recipe is run: ``quick`` (few epochs, small images, the first seed), ``paper_data`` (the
-    paper's dataset with ``paper_train``), ``overrides`` (training keys set for every arm, ``--set``)."""
+    paper's dataset with ``paper_train``), ``overrides`` (training keys set for every arm, ``--set``),
+    ``seeds`` (the seeds trained instead of the recipe's, ``--seeds``; None keeps the recipe's)."""
 
     quick: bool = False
     paper_data: bool = False
     overrides: tuple[tuple[str, Any], ...] = ()
+    seeds: tuple[int, ...] | None = None
 
     @property
     def suffix(self) -> str:
@@ -41,16 +43,24 @@ class Settings:
         text = ("-quick" if self.quick else "") + ("-paper" if self.paper_data else "")
         for key, value in self.overrides:
             text += "-" + re.sub(r"[^A-Za-z0-9.+]", "", f"{key}{value}")
+        if self.seeds is not None:
+            text += f"-seeds{len(self.seeds)}" if self.seeds == tuple(range(len(self.seeds))) else "-seeds" + ".".join(map(str, self.seeds))
         return text
 
 
 def apply_settings(recipe: Recipe, settings: Settings) -> Recipe:
-    """The recipe as these settings run it (``--quick`` trains the first seed only)."""
-    return dataclasses.replace(recipe, seeds=recipe.seeds[:1]) if settings.quick else recipe
+    """The recipe as these settings run it (``--seeds`` replaces its seeds; ``--quick`` trains the first only)."""
+    seeds = settings.seeds if settings.seeds is not None else recipe.seeds
+    return dataclasses.replace(recipe, seeds=seeds[:1] if settings.quick else seeds)
 
 
-def make_settings(recipe: Recipe, quick: bool = False, paper_data: bool = False, overrides: Any = None) -> Settings:
-    """Settings with ``overrides`` (a mapping or ``key=value`` texts) checked as training keys of the recipe."""
+def make_settings(
+    recipe: Recipe, quick: bool = False, paper_data: bool = False, overrides: Any = None, seeds: Any = None
+) -> Settings:
+    """Settings with ``overrides`` (a mapping or ``key=value`` texts) checked as training keys of the recipe.
+
+    ``seeds``: a count, a list of seeds or their text (``3``, ``0,4,7``), instead of the recipe's.
+    """
     if overrides is not None and not isinstance(overrides, Mapping):
         try:
             overrides = parse_overrides(overrides)
@@ -59,7 +69,19 @@ def make_settings(recipe: Recipe, quick: bool = False, paper_data: bool = False,
     train, model = split_keys(dict(overrides or {}), "--set")
     if model:
         raise RecipeError(f"--set: key {next(iter(model))!r} is a model key; put it in the recipe's arms")
-    return Settings(quick=quick, paper_data=paper_data, overrides=tuple(train.items()))
+    return Settings(quick=quick, paper_data=paper_data, overrides=tuple(train.items()), seeds=_seeds(seeds))
+
+
+def _seeds(v: Any) -> tuple[int, ...] | None:
+    if v is None:
+        return None
+    if isinstance(v, str):
+        try:
+            parts = [int(p) for p in v.split(",")]
+        except ValueError:
+            raise RecipeError(f"--seeds: expected a count or comma-separated seeds (3, or 0,4,7), got {v!r}") from None
+        v = parts[0] if len(parts) == 1 else parts
+    return parse_seeds(list(v) if isinstance(v, tuple) else v, "--seeds")
 
 
 def results_dir(

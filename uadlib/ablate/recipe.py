@@ -164,7 +164,7 @@ def parse_recipe(
         arms=arms,
         train=train,
         model_overrides=model_keys,
-        seeds=_seeds(data.get("seeds", [0]), where),
+        seeds=parse_seeds(data.get("seeds", [0]), where),
         columns=_columns(data.get("columns"), where),
         profile=_profile(data.get("profile"), where),
         quick=_quick(data.get("quick"), where),
@@ -275,7 +275,8 @@ def _arms(arms: Any, where: str, folder: Path | None) -> tuple[Arm, ...]:
     return tuple(out)
 
 
-def _seeds(v: Any, where: str) -> tuple[int, ...]:
+def parse_seeds(v: Any, where: str) -> tuple[int, ...]:
+    """A seed count (``3``: seeds 0, 1, 2) or a list of distinct seeds, as the recipe key ``seeds`` takes."""
     if isinstance(v, int) and not isinstance(v, bool):
         if v < 1:
             raise RecipeError(f"{where}: key 'seeds': expected a count >= 1 or a list of seeds, got {v}")

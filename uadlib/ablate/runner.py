@@ -66,6 +66,7 @@ def _save_state(recipe: Recipe, results: Path, settings: Settings) -> None:
         "quick": settings.quick,
         "paper_data": settings.paper_data,
         "overrides": dict(settings.overrides),
+        "seeds": None if settings.seeds is None else list(settings.seeds),
         "raw": recipe.raw,
     }
     write_json(results / STATE_FILE, state)
@@ -77,7 +78,9 @@ def load_state(results: Path) -> tuple[Recipe, Settings]:
     if state is None:
         raise RecipeError(f"{results}: no {STATE_FILE}; not an ablation results folder")
     recipe = read_recipe(state["recipe"]) if state.get("recipe") else parse_recipe(state["raw"], where=str(results))
-    settings = make_settings(recipe, bool(state["quick"]), bool(state["paper_data"]), state.get("overrides") or {})
+    settings = make_settings(
+        recipe, bool(state["quick"]), bool(state["paper_data"]), state.get("overrides") or {}, state.get("seeds")
+    )
     return apply_settings(recipe, settings), settings
 
 
@@ -89,6 +92,7 @@ def run(
     quick: bool = False,
     paper_data: bool = False,
     overrides: Any = None,
+    seeds: Any = None,
     report: bool = False,
     project: str | os.PathLike = "runs/ablate",
     name: str | None = None,
@@ -98,13 +102,14 @@ def run(
 ) -> Path:
     """Train, evaluate and profile the recipe's arms (``arm``: just that one); returns the results folder.
 
-    ``overrides`` (a mapping or ``key=value`` texts) sets training keys for every arm (``--set``).
+    ``overrides`` (a mapping or ``key=value`` texts) sets training keys for every arm (``--set``);
+    ``seeds`` (a count or a list) replaces the recipe's seeds (``--seeds``).
     ``jobs`` > 1 runs that many arms at once as child processes with the threads split between them
     (``threads``: the total, default the usable cores). ``report`` only builds the table from what
     the folder holds. The folder gets ``table.md`` and ``table.csv`` either way.
     """
     recipe = load(recipe)
-    settings = make_settings(recipe, quick, paper_data, overrides)
+    settings = make_settings(recipe, quick, paper_data, overrides, seeds)
     recipe = apply_settings(recipe, settings)
     results = results_dir(recipe, settings, project, name)
     names = [recipe.arm(arm).name] if arm else [a.name for a in recipe.arms]
@@ -232,6 +237,7 @@ def emit(
     quick: bool = False,
     paper_data: bool = False,
     overrides: Any = None,
+    seeds: Any = None,
     project: str | os.PathLike = "runs/ablate",
     name: str | None = None,
 ) -> Path:
@@ -239,7 +245,7 @@ def emit(
     if kind not in EMITTERS:
         raise RecipeError(f"--emit: expected one of {', '.join(EMITTERS)}, got {kind!r}")
     recipe = load(recipe)
-    settings = make_settings(recipe, quick, paper_data, overrides)
+    settings = make_settings(recipe, quick, paper_data, overrides, seeds)
     recipe = apply_settings(recipe, settings)
     preflight(recipe, [a.name for a in recipe.arms], settings)
     results = results_dir(recipe, settings, project, name)

@@ -42,6 +42,12 @@ def build_parser() -> OneLineParser:
         metavar="KEY=VALUE",
         help="a training key for every arm (epochs=30); repeatable; the default folder name records it",
     )
+    ap.add_argument(
+        "--seeds",
+        default=None,
+        metavar="N|S,S,...",
+        help="train N seeds (0..N-1) or the listed ones instead of the recipe's; the default folder name records it",
+    )
     ap.add_argument("--report", action="store_true", help="only build the table from the results folder")
     ap.add_argument("--emit", choices=("slurm", "torchrun"), help="write a script that runs the arms elsewhere")
     ap.add_argument("--device", default=None, help="cpu, 0, cuda:0 ... (default: the recipe's, else CUDA if present)")
@@ -68,6 +74,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 quick=ns.quick,
                 paper_data=ns.paper_data,
                 overrides=ns.set,
+                seeds=ns.seeds,
                 project=ns.project,
                 name=ns.name,
             )
@@ -80,6 +87,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             quick=ns.quick,
             paper_data=ns.paper_data,
             overrides=ns.set,
+            seeds=ns.seeds,
             report=ns.report,
             project=ns.project,
             name=ns.name,
