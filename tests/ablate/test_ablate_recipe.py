@@ -53,7 +53,11 @@ def test_fingerprint_and_folders(tmp_path):
 def test_seeds_replace_the_recipes(tmp_path):
     recipe = parse_recipe(micro_recipe(tmp_path, ARMS, seeds=[0, 1, 2]), where="r.yaml")
     assert apply_settings(recipe, make_settings(recipe)).seeds == (0, 1, 2)
-    for given, seeds, folder in [(1, (0,), "micro-seeds1"), ("2", (0, 1), "micro-seeds2"), ("4,7", (4, 7), "micro-seeds4.7")]:
+    for given, seeds, folder in [
+        (1, (0,), "micro-seeds1"),
+        ("2", (0, 1), "micro-seeds2"),
+        ("4,7", (4, 7), "micro-seeds4.7"),
+    ]:
         settings = make_settings(recipe, seeds=given)
         assert apply_settings(recipe, settings).seeds == seeds
         assert results_dir(recipe, settings).name == folder  # each set of seeds gets its own folder

@@ -22,7 +22,7 @@ import pytest
 import torch
 import yaml
 
-from uadlib.cli import export, info, predict, train, val
+from uadlib.cli import ablate, avoid, export, info, predict, track, track_train, train, val
 from uadlib.export import detector_metadata, export_onnx
 from uadlib.models import DetectionModel
 from uadlib.models.checkpoint import save_checkpoint
@@ -59,6 +59,12 @@ def originals(tmp_path_factory, uad_1cls) -> dict[str, Path]:
     calib = save_calibration(rectify((64, 48), K, D, K, D, np.eye(3), np.array([-0.1, 0, 0])), root / "rig.yaml")
     image = root / "image.png"
     cv2.imwrite(str(image), np.random.default_rng(0).integers(0, 255, (48, 64, 3), dtype=np.uint8))
+    ablation = root / "ablation.yaml"
+    train_keys = {"data": str(uad_1cls), "imgsz": 64, "epochs": 1, "batch": 2, "workers": 0}
+    arms = [{"name": "a", "model": str(model_yaml)}]
+    ablation.write_text(_flow_yaml({"name": "bad", "train": train_keys, "arms": arms}))
+    action_config = root / "action.yaml"
+    action_config.write_text(_flow_yaml({"seed": 0, "sequences": 1, "sequence_frames": 4, "epochs": 1, "episodes": 1}))
     return {
         "data": uad_1cls,
         "model-yaml": model_yaml,
@@ -67,7 +73,13 @@ def originals(tmp_path_factory, uad_1cls) -> dict[str, Path]:
         "onnx": onnx,
         "calibration": calib,
         "image": image,
+        "ablation-recipe": ablation,
+        "action-config": action_config,
     }
+
+
+def _flow_yaml(mapping: dict) -> str:
+    return yaml.safe_dump(mapping, sort_keys=False, default_flow_style=True, width=10_000)
 
 
 # the file put under another kind's suffix for "wrong-type"
@@ -79,9 +91,11 @@ WRONG_TYPE = {
     "checkpoint": "model-yaml",  # a YAML renamed .pt
     "onnx": "checkpoint",  # a .pt renamed .onnx
     "image": "model-yaml",  # a YAML renamed .png
+    "ablation-recipe": "image",
+    "action-config": "image",
 }
 SUFFIX = {"data": ".yaml", "model-yaml": ".yaml", "recipe": ".yaml", "calibration": ".yaml"}
-SUFFIX |= {"checkpoint": ".pt", "onnx": ".onnx", "image": ".png"}
+SUFFIX |= {"checkpoint": ".pt", "onnx": ".onnx", "image": ".png", "ablation-recipe": ".yaml", "action-config": ".yaml"}
 
 
 def broken(originals: dict[str, Path], kind: str, corruption: str, folder: Path) -> Path:
@@ -126,6 +140,32 @@ def _predict(source: Path, model: Path, t: Path) -> list[str]:
     return [str(source), "--model", str(model), "--project", str(t / "runs"), "--quiet"]
 
 
+def _track(model: Path, video: Path, t: Path) -> list[str]:
+    return [
+        "--model",
+        str(model),
+        "--video",
+        str(video),
+        "--init-box",
+        "8,8,40,32",
+        "--project",
+        str(t / "runs"),
+        "--quiet",
+    ]
+
+
+def _avoid(left: Path, model: Path, calib: Path, t: Path) -> list[str]:
+    return [str(left), str(left), "--model", str(model), "--calib", str(calib), "--project", str(t / "runs"), "--quiet"]
+
+
+def _ablate(bad: Path, o: dict, t: Path) -> list[str]:
+    return [str(bad), "--project", str(t / "runs")]
+
+
+def _track_train(bad: Path, o: dict, t: Path) -> list[str]:
+    return [str(bad), "--project", str(t / "runs"), "--quiet"]
+
+
 ROUTES: list[tuple[str, str, Argv, Callable[[list[str]], int]]] = [
     ("train-data", "data", _train_data, train.main),
     ("val-data", "data", lambda b, o, t: _val(str(o["checkpoint"]), str(b), t), val.main),
@@ -138,6 +178,14 @@ ROUTES: list[tuple[str, str, Argv, Callable[[list[str]], int]]] = [
     ("val-onnx", "onnx", lambda b, o, t: _val(str(b), str(o["data"]), t), val.main),
     ("predict-onnx", "onnx", lambda b, o, t: _predict(o["image"], b, t), predict.main),
     ("predict-image", "image", lambda b, o, t: _predict(b, o["onnx"], t), predict.main),
+    ("track-onnx", "onnx", lambda b, o, t: _track(b, o["image"], t), track.main),
+    ("track-image", "image", lambda b, o, t: _track(o["onnx"], b, t), track.main),
+    ("avoid-onnx", "onnx", lambda b, o, t: _avoid(o["image"], b, o["calibration"], t), avoid.main),
+    ("avoid-calibration", "calibration", lambda b, o, t: _avoid(o["image"], o["onnx"], b, t), avoid.main),
+    ("avoid-image", "image", lambda b, o, t: _avoid(b, o["onnx"], o["calibration"], t), avoid.main),
+    ("ablate-recipe", "ablation-recipe", _ablate, ablate.main),
+    ("track-train-config", "action-config", _track_train, track_train.main),
+    ("track-train-resume", "checkpoint", lambda b, o, t: ["--resume", str(b), "--quiet"], track_train.main),
 ]
 CASES = [(route, corruption) for route, *_ in ROUTES for corruption in CORRUPTIONS]
 _BY_ROUTE = {route: (kind, argv, main) for route, kind, argv, main in ROUTES}

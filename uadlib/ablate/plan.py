@@ -44,7 +44,11 @@ class Settings:
         for key, value in self.overrides:
             text += "-" + re.sub(r"[^A-Za-z0-9.+]", "", f"{key}{value}")
         if self.seeds is not None:
-            text += f"-seeds{len(self.seeds)}" if self.seeds == tuple(range(len(self.seeds))) else "-seeds" + ".".join(map(str, self.seeds))
+            text += (
+                f"-seeds{len(self.seeds)}"
+                if self.seeds == tuple(range(len(self.seeds)))
+                else "-seeds" + ".".join(map(str, self.seeds))
+            )
         return text
 
 

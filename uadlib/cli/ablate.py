@@ -64,7 +64,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     # lazy: torch and the models load only after the arguments parsed, so --help and usage errors are instant
     from uadlib.ablate import RecipeError, emit, run
     from uadlib.ablate.table import collect
-    from uadlib.cli.train import one_line
+    from uadlib.cli.args import one_line
 
     try:
         if ns.emit:

@@ -4,6 +4,10 @@ the run-folder options."""
 from __future__ import annotations
 
 import argparse
+import shutil
+import sys
+from pathlib import Path
+from typing import Any
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -51,3 +55,41 @@ def add_run_folder_arguments(ap: argparse.ArgumentParser, project: str) -> None:
     ap.add_argument("--project", default=project, help=f"folder of run directories (default {project})")
     ap.add_argument("--name", default="exp", help="run name; exp, exp2, ... (default exp)")
     ap.add_argument("--exist-ok", action="store_true", help="reuse project/name instead of incrementing")
+
+
+def one_line(error: BaseException, limit: int = 600) -> str:
+    """An error message on one line: its first line, then the gist of the rest (a data report ...)."""
+    lines = [ln.strip() for ln in str(error).splitlines() if ln.strip()] or [type(error).__name__]
+    text = lines[0] + (
+        " (" + "; ".join(lines[1:4]) + ("; ..." if len(lines) > 4 else "") + ")" if len(lines) > 1 else ""
+    )
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def make_run_folder(args: argparse.Namespace) -> tuple[Path, bool]:
+    """``args.project/args.name`` (``exp2``, ``exp3`` ... when taken, unless ``--exist-ok``), created now;
+    and whether this call created it, so that a run that ends with nothing may take it away again."""
+    from uadlib.core.files import increment_path
+
+    path = Path(args.project) / args.name
+    reused = bool(args.exist_ok) and path.is_dir()
+    return increment_path(path, exist_ok=args.exist_ok), not reused
+
+
+def finish_frames_run(
+    prog: str, summary: dict[str, Any], report: str, save_dir: Path, created: bool, source: str
+) -> int:
+    """The end of a command that turns a stream of frames into one run folder (``uad-track``, ``uad-avoid``).
+
+    Prints the report; exit status 0 when a frame was used. When none was (every frame unreadable;
+    each was named in a warning), says so in one line and removes the run folder if this run made it.
+    """
+    print(report)
+    if summary["frames"]:
+        print(f"Results saved to {save_dir}")
+        return 0
+    if created:
+        shutil.rmtree(save_dir, ignore_errors=True)
+    skipped = len(summary["skipped"])
+    print(f"{prog}: no frame of {source} could be used ({skipped} skipped, each named above)", file=sys.stderr)
+    return 2

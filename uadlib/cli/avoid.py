@@ -19,7 +19,16 @@ import sys
 import time
 from pathlib import Path
 
-from uadlib.cli.args import OneLineParser, add_run_folder_arguments, non_negative_int, positive_int, unit_interval
+from uadlib.cli.args import (
+    OneLineParser,
+    add_run_folder_arguments,
+    finish_frames_run,
+    make_run_folder,
+    non_negative_int,
+    one_line,
+    positive_int,
+    unit_interval,
+)
 
 PROG = "uad-avoid"
 
@@ -80,18 +89,24 @@ def _emit(record: dict, quiet: bool) -> None:
         print(json.dumps({"frame": record["frame"], **record["command"]}), flush=True)
 
 
-def _run_files(args, save_dir: Path) -> dict:
-    from tqdm import tqdm
-
+def _load_files(args):
+    """The stereo pairs and the pipeline for LEFT RIGHT; a bad input fails here, before a run folder is made."""
     from uadlib.avoid.pipeline import AvoidancePipeline
-    from uadlib.avoid.record import AvoidRecorder
-    from uadlib.avoid.sources import count_pairs, stereo_pairs
+    from uadlib.avoid.sources import stereo_pairs
     from uadlib.stereo import load_calibration
 
     pairs = stereo_pairs(args.left, args.right)  # a bad input fails before the model loads
-    total = count_pairs(args.left, args.right)
     calibration = load_calibration(args.calib)
-    pipeline = AvoidancePipeline(_detector(args), calibration, _config(args))
+    return pairs, AvoidancePipeline(_detector(args), calibration, _config(args))
+
+
+def _run_files(args, pairs, pipeline, save_dir: Path) -> dict:
+    from tqdm import tqdm
+
+    from uadlib.avoid.record import AvoidRecorder
+    from uadlib.avoid.sources import count_pairs
+
+    total = count_pairs(args.left, args.right)
     recorder = AvoidRecorder(save_dir, draw=not args.no_draw, video=args.video)
     start = time.perf_counter()
     try:
@@ -130,27 +145,28 @@ def main(argv: list[str] | None = None) -> int:
     ap = build_parser()
     args = ap.parse_args(argv)
     _check(args, ap)
-    from uadlib.core.files import increment_path
     from uadlib.runtime import RuntimeInputError
     from uadlib.stereo import CalibrationFileError
 
     try:
-        save_dir = increment_path(Path(args.project) / args.name, exist_ok=args.exist_ok)
         if args.sim:
             from uadlib.cli.avoid_sim import run_sim
 
-            summary = run_sim(args, save_dir, _config(args), None if args.truth else _detector, _emit)
+            detector = None if args.truth else _detector(args)  # a bad model fails before a run folder is made
+            save_dir, created = make_run_folder(args)
+            summary = run_sim(args, save_dir, _config(args), detector, _emit)
         else:
-            summary = _run_files(args, save_dir)
+            pairs, pipeline = _load_files(args)
+            save_dir, created = make_run_folder(args)
+            summary = _run_files(args, pairs, pipeline, save_dir)
     except (RuntimeInputError, CalibrationFileError, FileNotFoundError) as e:
-        print(f"{PROG}: {e}", file=sys.stderr)
+        print(f"{PROG}: {one_line(e)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=sys.stderr)
         return 130
-    print(format_summary(summary))
-    print(f"Results saved to {save_dir}")
-    return 0 if summary["frames"] else 2
+    source = "the simulated flight" if args.sim else f"{args.left} / {args.right}"
+    return finish_frames_run(PROG, summary, format_summary(summary), save_dir, created, source)
 
 
 def format_summary(summary: dict) -> str:

@@ -41,15 +41,15 @@ class _TruthBoxes:
         return self.detector.detect(self.frame, self.rng)
 
 
-def run_sim(args, save_dir: Path, config: AvoidanceConfig, make_detector, emit) -> dict[str, Any]:
-    """Fly course ``args.seed`` with the model (``make_detector(args)``) or, when None, the true boxes."""
+def run_sim(args, save_dir: Path, config: AvoidanceConfig, detector, emit) -> dict[str, Any]:
+    """Fly course ``args.seed`` with ``detector`` (a ``uadlib.runtime.Detector``) or, when None, the true boxes."""
     flight = FlightConfig(render_images=True, seed=args.seed, max_steps=args.max_steps)
     rig = flight.rig
     calibration = rig.calibration()
     body = drone_planner_config(flight.limits)  # the centre region holds what this drone sweeps
     planner_config = dataclasses.replace(config, drone_width_m=body.drone_width_m, drone_height_m=body.drone_height_m)
-    truth = _TruthBoxes(args.seed) if make_detector is None else None
-    detector = truth if truth is not None else make_detector(args)
+    truth = _TruthBoxes(args.seed) if detector is None else None
+    detector = detector if truth is None else truth
     label = "ground-truth boxes" if truth is not None else str(args.model)
     pipeline = AvoidancePipeline(detector, calibration, planner_config)
     recorder = AvoidRecorder(save_dir, draw=not args.no_draw, video=args.video, fps=1.0 / flight.dt_s)

@@ -19,7 +19,15 @@ import sys
 import time
 from pathlib import Path
 
-from uadlib.cli.args import OneLineParser, add_run_folder_arguments, positive_int, unit_interval
+from uadlib.cli.args import (
+    OneLineParser,
+    add_run_folder_arguments,
+    finish_frames_run,
+    make_run_folder,
+    one_line,
+    positive_int,
+    unit_interval,
+)
 
 PROG = "uad-track"
 METHODS = ("sap", "full", "adnet")
@@ -114,16 +122,14 @@ def _frame_name(frame) -> str:
     return frame.path.stem if frame.index is None else f"{frame.path.stem}_{frame.index:06d}"
 
 
-def _run(args, save_dir: Path) -> dict:
+def _run(args, files, tracker, save_dir: Path) -> dict:
     from tqdm import tqdm
 
-    from uadlib.runtime.sources import count_frames, iter_frames, resolve_source
+    from uadlib.runtime.sources import count_frames, iter_frames
     from uadlib.track import ServoConfig, VisualServo
     from uadlib.track.draw import draw_track
     from uadlib.track.record import TrackRecorder
 
-    files = resolve_source(args.video)  # a bad source fails before the model loads
-    tracker = _tracker(args)
     tracker.reset(args.init_box)
     servo = VisualServo(ServoConfig(), args.reference_size)
     if args.init_box and args.reference_size is None:
@@ -137,7 +143,8 @@ def _run(args, save_dir: Path) -> dict:
             name = _frame_name(frame)
             if frame.image is None:
                 recorder.skip(name, frame.problem)
-                tqdm.write(f"{PROG}: warning: skipped {name}: {frame.problem}", file=sys.stderr)
+                where = frame.path.name if frame.index is None else f"{frame.path.name} frame {frame.index}"
+                tqdm.write(f"{PROG}: warning: skipped {where}: {frame.problem}", file=sys.stderr)
                 continue
             if frame.fps and recorder.frames == 0:
                 recorder.fps = frame.fps
@@ -157,25 +164,21 @@ def main(argv: list[str] | None = None) -> int:
     ap = build_parser()
     args = ap.parse_args(argv)
     _check(args, ap)
-    from uadlib.core.files import increment_path
     from uadlib.runtime import RuntimeInputError
+    from uadlib.runtime.sources import resolve_source
 
-    save_dir = None
     try:
-        from uadlib.runtime.sources import resolve_source
-
-        resolve_source(args.video)  # before a run folder is made for nothing
-        save_dir = increment_path(Path(args.project) / args.name, exist_ok=args.exist_ok)
-        summary = _run(args, save_dir)
+        files = resolve_source(args.video)  # a bad source fails before the model loads,
+        tracker = _tracker(args)  # and a bad model before a run folder is made for nothing
+        save_dir, created = make_run_folder(args)
+        summary = _run(args, files, tracker, save_dir)
     except (RuntimeInputError, _Missing, FileNotFoundError) as e:
-        print(f"{PROG}: {e}", file=sys.stderr)
+        print(f"{PROG}: {one_line(e)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=sys.stderr)
         return 130
-    print(format_summary(summary))
-    print(f"Results saved to {save_dir}")
-    return 0 if summary["frames"] else 2
+    return finish_frames_run(PROG, summary, format_summary(summary), save_dir, created, args.video)
 
 
 def format_summary(summary: dict) -> str:

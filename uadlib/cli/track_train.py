@@ -55,11 +55,10 @@ def _overrides(args) -> dict:
     return out
 
 
-def _run_dir_of(path: str) -> Path:
+def _resume_paths(path: str) -> tuple[Path, Path]:
+    """(run folder, checkpoint) of ``--resume RUN`` or ``--resume RUN/weights/last.pt``."""
     p = Path(path)
-    if p.suffix == ".pt":
-        return p.parent.parent if p.parent.name == "weights" else p.parent
-    return p
+    return (p, p / "weights" / "last.pt") if p.suffix != ".pt" else (p.parent.parent, p)
 
 
 def _main(args) -> int:
@@ -78,9 +77,13 @@ def _main(args) -> int:
         print(run.export_best(best))
         return 0
     if args.resume:
-        run_dir = _run_dir_of(args.resume)
-        ckpt = read_action_checkpoint(run_dir / "weights" / "last.pt")
-        cfg = make_config({**ckpt["cfg"], **_overrides(args)}, f"{run_dir}/weights/last.pt")
+        run_dir, last = _resume_paths(args.resume)
+        ckpt = read_action_checkpoint(last)  # first, so that a broken file is named as such
+        if last.parent.name != "weights":
+            raise ValueError(
+                f"{last}: not in a run's weights/ folder; --resume takes a run folder or its weights/last.pt"
+            )
+        cfg = make_config({**ckpt["cfg"], **_overrides(args)}, str(last))
     else:
         cfg = load_config(args.config, _overrides(args))
         run_dir = increment_path(Path(args.project) / args.name, exist_ok=args.exist_ok)

@@ -14,7 +14,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from uadlib.cli.args import OneLineParser
+from uadlib.cli.args import OneLineParser, one_line
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -76,15 +76,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     if trainer.ctx is None or trainer.ctx.main:
         print(f"results saved to {run_dir}")
     return 0
-
-
-def one_line(error: BaseException, limit: int = 600) -> str:
-    """An error message on one line: its first line, then the gist of the rest (a data report ...)."""
-    lines = [ln.strip() for ln in str(error).splitlines() if ln.strip()] or [type(error).__name__]
-    text = lines[0] + (
-        " (" + "; ".join(lines[1:4]) + ("; ..." if len(lines) > 4 else "") + ")" if len(lines) > 1 else ""
-    )
-    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 if __name__ == "__main__":  # torchrun -m uadlib.cli.train ... and python -m uadlib.cli.train ...

@@ -122,7 +122,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return _run(args)
     except (FileNotFoundError, ValueError, KeyError) as e:  # unusable data found while loading (no usable image ...)
-        from uadlib.cli.train import one_line
+        from uadlib.cli.args import one_line
 
         print(f"uad-val: {one_line(e)}", file=sys.stderr)
         return 2

@@ -162,7 +162,10 @@ def load_config(path: str | os.PathLike | None, overrides: dict | None = None) -
         p = Path(path)
         text = None
         if p.is_file():
-            text = p.read_text(encoding="utf-8")
+            try:
+                text = p.read_text(encoding="utf-8")
+            except UnicodeDecodeError:
+                raise ActionTrainConfigError(f"{p}: not a YAML text file (not UTF-8)") from None
         elif p.name == str(path):  # a bare name: a shipped recipe (``adnet-pursuit`` or ``adnet-pursuit.yaml``)
             from uadlib.core.resources import shipped_file
 
@@ -176,8 +179,10 @@ def load_config(path: str | os.PathLike | None, overrides: dict | None = None) -
             mark = getattr(e, "problem_mark", None)
             where = f" (line {mark.line + 1})" if mark is not None else ""
             raise ActionTrainConfigError(f"{p}: not valid YAML{where}") from None
-        if loaded is not None and not isinstance(loaded, dict):
+        if loaded is None:  # an empty file is more likely a mistake than a wish for every default
+            raise ActionTrainConfigError(f"{p}: empty; expected a mapping of settings")
+        if not isinstance(loaded, dict):
             raise ActionTrainConfigError(f"{p}: expected a mapping of settings, got {type(loaded).__name__}")
-        values = dict(loaded or {})
+        values = dict(loaded)
     make_config(values, str(path or "config"))  # the file alone must be valid, so errors name it
     return make_config({**values, **(overrides or {})}, str(path or "config"))
