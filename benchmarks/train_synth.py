@@ -3,6 +3,7 @@
     python benchmarks/train_synth.py                       # defaults: ~10-15 min on 2 free CPU cores
     python benchmarks/train_synth.py --epochs 30 --n-train 500 --n-val 100
     python benchmarks/train_synth.py --models yolov8n.yaml --epochs 2   # a quick look
+    python benchmarks/train_synth.py --sweep               # the automatic threads/workers against the others
 
 Both models train with the same recipe, data, seed and thread count in one process, one after the
 other, through ``uadlib.engine.train``: paper 000's settings (SGD, lr0 0.01, momentum 0.937,
@@ -13,6 +14,13 @@ the final epoch's mAP50 and mAP50-95 (EMA weights, the in-house validator on the
 the throughput ratio. A few epochs on CPU are far too short for the accuracy the paper reports
 (hundreds of epochs on GPUs); the point is the pipeline end to end and the relative speed.
 On a shared machine timings move with the load: compare the ratio, and rerun on a quiet machine.
+
+``--sweep`` measures what the trainer's automatic choice of intra-op threads and loader workers
+(the ``threads`` and ``workers`` keys left at their defaults) is worth: the first model trains
+``--sweep-epochs`` epochs (no validation) with the defaults and with every setting of threads 1 to
+the usable cores x workers 0, 1, 2, two passes in opposite orders so that a drift in machine load
+hits all settings alike; each setting's speed is the mean over the passes of its last epoch's
+training images/s, and the script prints the default's speed as a fraction of the best setting's.
 """
 
 from __future__ import annotations
@@ -44,10 +52,13 @@ def parse_args() -> argparse.Namespace:
     p.add_argument("--classes", type=int, choices=(1, 4), default=1, help="1: one 'obstacle' class as paper 000")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--project", default=None, help="where the runs go (default: a temporary folder)")
+    p.add_argument("--sweep", action="store_true", help="time the automatic threads/workers against every setting")
+    p.add_argument("--sweep-epochs", type=int, default=2, help="epochs per setting in --sweep (the last is timed)")
     return p.parse_args()
 
 
-def run_one(model: str, data: Path, args: argparse.Namespace, project: str) -> dict:
+def run_one(model: str, data: Path, args: argparse.Namespace, project: str, **keys) -> dict:
+    """Train ``model`` with the benchmark's recipe (``keys`` add or replace training keys)."""
     t0 = time.perf_counter()
     run = train(
         {
@@ -69,6 +80,7 @@ def run_one(model: str, data: Path, args: argparse.Namespace, project: str) -> d
             "progress": False,
             "verbose": True,
             "plots": False,
+            **keys,
         }
     )
     wall = time.perf_counter() - t0
@@ -83,9 +95,38 @@ def run_one(model: str, data: Path, args: argparse.Namespace, project: str) -> d
         "wall_s": wall,
         "train_s": train_s,
         "ips": images / train_s,
-        "map50": float(last["metrics/mAP50"]),
-        "map50_95": float(last["metrics/mAP50-95"]),
+        "last_ips": float(last["speed/train_images_per_s"]),
+        "map50": float(last.get("metrics/mAP50") or "nan"),
+        "map50_95": float(last.get("metrics/mAP50-95") or "nan"),
     }
+
+
+def sweep(data: Path, args: argparse.Namespace, project: str) -> None:
+    """The automatic threads/workers against every setting (see the module docstring)."""
+    from uadlib.engine.data_setup import usable_cores
+
+    settings: list[dict] = [{}]  # the defaults: the trainer decides
+    settings += [{"threads": t, "workers": w} for t in range(1, usable_cores() + 1) for w in (0, 1, 2)]
+    speeds: dict[int, list[float]] = {i: [] for i in range(len(settings))}
+    for pass_ in range(2):
+        order = range(len(settings)) if pass_ == 0 else reversed(range(len(settings)))
+        for i in order:
+            keys = {"epochs": args.sweep_epochs, "close_mosaic": 0, "val": False, **settings[i]}
+            keys.setdefault("workers", 8)  # the trainer's default (capped by the CPU count)
+            r = run_one(args.models[0], data, args, project, name=f"sweep{pass_}-{i}", **keys)
+            speeds[i].append(r["last_ips"])
+            print(f"pass {pass_ + 1}: {_label(settings[i])}: {r['last_ips']:.2f} images/s", flush=True)
+    mean = {i: sum(v) / len(v) for i, v in speeds.items()}
+    best = max(mean, key=mean.__getitem__)
+    print(f"\n{args.models[0]}, {args.imgsz} px, batch {args.batch}, last of {args.sweep_epochs} epochs, 2 passes")
+    print(f"{'setting':<28}{'images/s':>10}{'of best':>9}")
+    for i, v in mean.items():
+        print(f"{_label(settings[i]):<28}{v:>10.2f}{v / mean[best]:>9.2f}")
+    print(f"default / best ({_label(settings[best])}): {mean[0] / mean[best]:.2f}")
+
+
+def _label(keys: dict) -> str:
+    return "default (automatic)" if not keys else f"threads {keys['threads']}, workers {keys['workers']}"
 
 
 def main() -> None:
@@ -99,6 +140,8 @@ def main() -> None:
         root = default_root("uad").with_name("synth-uad-{n_train}-{n_val}-{imgsz}-{seed}".format(**spec))
         data = default_dataset("uad", root=root, **spec)
     project = args.project or tempfile.mkdtemp(prefix="uad-train-bench-")
+    if args.sweep:
+        return sweep(data, args, project)
     print(
         f"data {data}; {args.epochs} epochs at {args.imgsz} px, batch {args.batch}, "
         f"{torch.get_num_threads()} torch threads, {args.workers} loader workers; runs in {project}"

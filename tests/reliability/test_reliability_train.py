@@ -280,6 +280,35 @@ def test_thread_count_follows_the_usable_cores_the_load_and_the_key():
     assert thread_count(None, cores=2, load=9.0, current=2)[0] == 1  # never 0
 
 
+STAT = """cpu  400 0 100 1000 0 0 0 0 0 0
+cpu0 100 0 25 250 0 0 0 0 0 0
+cpu1 {u1} 0 25 {i1} 0 0 0 0 0 0
+cpu2 {u2} 0 25 {i2} 0 0 0 0 0 0
+intr 12345
+"""
+
+
+def test_busy_elsewhere_counts_the_usable_cores_less_this_process(tmp_path, monkeypatch):
+    from uadlib.engine import data_setup
+
+    before, after = tmp_path / "a", tmp_path / "b"
+    before.write_text(STAT.format(u1=100, i1=250, u2=100, i2=250))
+    # over the interval cpu1 is fully busy (100 ticks of 100), cpu2 half (50 of 100); cpu0 is not ours
+    after.write_text(STAT.format(u1=200, i1=250, u2=150, i2=300))
+    assert data_setup._cpu_times({1, 2}, str(before)) == [(125, 375), (125, 375)]
+    files = iter([str(before), str(after)])
+    monkeypatch.setattr(data_setup, "_affinity", lambda: {1, 2})
+    monkeypatch.setattr(
+        data_setup, "_cpu_times", lambda cpus, stat=None, read=data_setup._cpu_times: read(cpus, next(files))
+    )
+    clock = iter([0.0, 0.5])  # this process used half a core over the interval
+    monkeypatch.setattr(data_setup.time, "process_time", lambda: next(clock))
+    ticks = iter([10.0, 11.0])
+    monkeypatch.setattr(data_setup.time, "monotonic", lambda: next(ticks))
+    monkeypatch.setattr(data_setup.time, "sleep", lambda s: None)
+    assert data_setup.busy_elsewhere() == pytest.approx(1.5 - 0.5)
+
+
 def test_the_run_summary_names_the_threads_and_restores_them(tmp_path, tiny_yaml, uad_1cls, capsys):
     before = torch.get_num_threads()
     assert main(args(tmp_path, tiny_yaml, uad_1cls, "name=t", "threads=1", "verbose=true")) == 0

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import difflib
 import os
+import time
 import warnings
 from collections.abc import Mapping
 from pathlib import Path
@@ -190,19 +191,65 @@ def thread_count(
     """Intra-op threads for a training process and why: ``(n, reason)``.
 
     ``requested`` (the ``threads`` key) wins; automatic (None): this rank's share of the usable
-    cores, less the cores the 1-minute load average says other processes keep busy, never above
-    ``current`` (torch's own setting, which ``OMP_NUM_THREADS`` fixes), at least 1.
+    cores, less the cores other processes keep busy (``load``, default :func:`busy_elsewhere`),
+    never above ``current`` (torch's own setting, which ``OMP_NUM_THREADS`` fixes), at least 1.
     """
     if requested is not None:
         return max(1, int(requested)), "threads key"
     cores = usable_cores() if cores is None else cores
     if load is None:
-        try:
-            load = os.getloadavg()[0]
-        except (AttributeError, OSError):  # pragma: no cover - no load average (Windows)
-            load = 0.0
+        load = busy_elsewhere()
     current = torch.get_num_threads() if current is None else current
     share = max(1, cores // max(1, world_size))
     idle = max(1, cores - int(round(load)))
     n = max(1, min(share, idle, current))
-    return n, f"automatic: {cores} usable cores, load {load:.1f}, world size {world_size}"
+    return n, f"automatic: {cores} usable cores, {load:.1f} busy elsewhere, world size {world_size}"
+
+
+def busy_elsewhere(interval: float = 0.25) -> float:
+    """How many of this process's usable cores other processes keep busy now.
+
+    Measured over ``interval`` seconds from ``/proc/stat`` (the busy time of the cores in this
+    process's affinity set, less this process's own CPU time), so that neither another machine
+    tenant's cores nor the work this process itself finished a moment ago count: the 1-minute load
+    average, which counts both, is only the fallback where ``/proc/stat`` is missing.
+    """
+    cpus = _affinity()
+    before, own0, t0 = _cpu_times(cpus), time.process_time(), time.monotonic()
+    if before is None:
+        try:
+            return float(os.getloadavg()[0])
+        except (AttributeError, OSError):  # pragma: no cover - no load average (Windows)
+            return 0.0
+    time.sleep(interval)
+    after, own = _cpu_times(cpus), (time.process_time() - own0) / max(time.monotonic() - t0, 1e-6)
+    if after is None:  # pragma: no cover - /proc/stat vanished between two reads
+        return 0.0
+    busy = sum(
+        (b1 - b0) / max(1, t1 - t0_) for (b0, t0_), (b1, t1) in zip(before, after, strict=True)
+    )  # cores' worth of busy time on the usable cores
+    return max(0.0, busy - own)
+
+
+def _affinity() -> set[int] | None:
+    try:
+        return set(os.sched_getaffinity(0))
+    except (AttributeError, OSError):  # pragma: no cover - no sched_getaffinity (macOS, Windows)
+        return None
+
+
+def _cpu_times(cpus: set[int] | None, stat: str = "/proc/stat") -> list[tuple[int, int]] | None:
+    """``(busy, total)`` clock ticks since boot of each core in ``cpus`` (None: all), from /proc/stat."""
+    try:
+        with open(stat, encoding="ascii") as f:
+            lines = [ln.split() for ln in f if ln.startswith("cpu") and ln[3:4].isdigit()]
+    except OSError:
+        return None
+    out = []
+    for fields in lines:
+        if cpus is not None and int(fields[0][3:]) not in cpus:
+            continue
+        ticks = [int(v) for v in fields[1:9]]  # user nice system idle iowait irq softirq steal (guest is in user)
+        total = sum(ticks)
+        out.append((total - ticks[3] - ticks[4], total))
+    return out or None
