@@ -2,7 +2,7 @@
 # plain 3x3 Conv stacks for the EfficientRep backbone and RepPAN neck, transposed-conv
 # up-sampling, ReLU, and the YOLOv8 anchor-free head on P3-P5. yolov6n.yaml selects scale n.
 # This is NOT the original repository's layout (RepVGG blocks, BiC, its own head: 4.63 M at
-# nc=1 in paper 000 Table 2); see docs/blocks-comparison.md.
+# nc=1 in paper 000 Table 2): that network is yolov6n-3.0.yaml; see docs/blocks-comparison.md.
 nc: 80
 activation: nn.ReLU()
 scales: # [depth, width, max_channels]

@@ -2,9 +2,8 @@
 # a 5-epoch warm-up, weight decay 3e-4, from scratch, 640 x 480 input: square 640 here) with
 # --paper-data; by default on the synthetic top-down landing set (oriented boxes of vehicles and
 # the landing mark, generated on first use) at its native 320 px with a CPU-sized number of epochs.
-# Table 4: detection heads in place of the OBB head (on VisDrone/DroneVehicle). The paper's
-# "Baseline + Dyhead" row (DyHead without CBAM) has no zoo config (yolov8n-obb-dyhead.yaml does
-# not exist); DyHead is in Tables 5 and 6 together with CBAM (yolov8n-obb-cbam-dyhead.yaml).
+# Table 4: detection heads in place of the OBB head (on VisDrone/DroneVehicle), every row of the
+# paper's table; "Baseline + Dyhead" is DyHead without CBAM (yolov8n-obb-dyhead.yaml).
 name: paper004-table4
 title: "Paper 004, Table 4: YOLOv8n-OBB with different detection heads"
 paper_data: dronevehicle.yaml
@@ -30,3 +29,6 @@ arms:
   - name: +LADH
     model: yolov8n-obb-ladh.yaml
     paper: {params (M): 3.128, GFLOPs: 8.081, mAP50: 69.451, mAP50-95: 48.337, P: 71.857, R: 69.9}
+  - name: +DyHead
+    model: yolov8n-obb-dyhead.yaml
+    paper: {params (M): 3.323, GFLOPs: 7.716, mAP50: 77.315, mAP50-95: 53.078, P: 76.596, R: 72.8}

@@ -121,6 +121,8 @@ def test_shipped_recipes_are_there():
     assert expected <= set(SHIPPED)
     assert read_recipe("paper002-table2").name == "paper002-table2"  # found by name, .yaml optional
     assert len(read_recipe("paper002-table2").arms) == 8  # CBAM, GELU, EfficiCIoU on and off
+    rows = [a.name for a in read_recipe("paper000-table2").arms if a.paper]  # every row of paper 000's Table 2
+    assert rows == ["Gold-YOLOn", "YOLOv5n", "YOLOv6n", "YOLOv7-tiny", "YOLOv8n", "YOLOv9t", "YOLOv10n", "UAD-YOLOv8"]
 
 
 @pytest.mark.parametrize("name", SHIPPED)

@@ -10,7 +10,7 @@ from uadlib.models.zoo import zoo_files
 
 # The full-size DyHead tower takes ~12 s to trace; the default run exports a small DyHead instead
 # (test_export_detector.py), and the full one runs with -m slow.
-LONG = {"yolov8n-obb-cbam-dyhead.yaml", "yolov9t.yaml", "gold-yolo-n.yaml"}
+LONG = {"yolov8n-obb-cbam-dyhead.yaml", "yolov8n-obb-dyhead.yaml", "yolov9t.yaml", "gold-yolo-n.yaml"}
 ZOO = [pytest.param(f, marks=pytest.mark.slow) if f in LONG else f for f in zoo_files()]
 STANDARD_DOMAINS = {"", "ai.onnx"}
 

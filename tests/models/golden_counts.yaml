@@ -31,6 +31,9 @@ yolov8n-obb-cbam.yaml:
 yolov8n-obb-cbam-dyhead.yaml:
   - {nc: 5, params: 3317108, gflops_conv: 9.005, gflops: 14.829}
   - {nc: 2, params: 3316523}
+# yolov8n-obb-dyhead: paper 004 Table 4's "Baseline + Dyhead" (3.323 M, 7.716 G)
+yolov8n-obb-dyhead.yaml:
+  - {nc: 5, params: 3308818, gflops_conv: 9.005, gflops: 14.828, paper: "3.323 M, 7.716"}
 yolov5s-cbamc3-gelu.yaml:
   - {nc: 1, params: 7033598, gflops_conv: 15.761, gflops: 15.804}
   - {nc: 80, params: 7246661}
@@ -42,8 +45,8 @@ yolo11n.yaml:
 # yolov6n reference_gflops: the re-implementation's counter at nc=1 (11.9); the original v6 3.0
 # layout is another network (paper 000 Table 2: 4.63 M, 11.3; its authors: 4.7 M, 11.4).
 yolov6n.yaml:
-  - {nc: 80, params: 4500080, gflops_conv: 12.901, gflops: 12.946}
-  - {nc: 1, params: 4238243, gflops_conv: 11.671, gflops: 11.715, reference_gflops: 11.9, paper: "4.63 M, 11.3 (original layout)"}
+  - {nc: 80, params: 4500080, gflops_conv: 12.927, gflops: 12.946}
+  - {nc: 1, params: 4238243, gflops_conv: 11.697, gflops: 11.715, reference_gflops: 11.9, paper: "4.63 M, 11.3 (original layout)"}
 # yolov9t: gflops (all operators) is of the fused model, whose RepConvs lost their 1x1 branch, hence
 # below gflops_conv. The authors' 2.0 M / 7.7 G (nc=80) and paper 000's 1.88 M (fused) are of the
 # original repository's layout, whose head groups its box-branch convolutions.
@@ -87,3 +90,9 @@ yolov8n-obb-lsdecd.yaml:
 yolov8n-obb-ladh.yaml:
   - {nc: 5, params: 2401506, gflops_conv: 5.728, gflops: 5.750, paper: 3.128, paper_gflops: 8.081}
   - {nc: 2, params: 2400921}
+# yolov6n-3.0: the original YOLOv6-N (release 3.0) with the zoo's 17-bin DFL head; gflops (all operators)
+# is of the fused model (RepVGG branches merged). Paper 000's 4.63 M / 11.3 counts the deployed network:
+# 4,643,552 fused here, 4,629,007 with the authors' plain-distance head (tests/models/test_models_yolov6_v3.py).
+yolov6n-3.0.yaml:
+  - {nc: 80, params: 5072781, gflops_conv: 12.421, gflops: 11.383}
+  - {nc: 1, params: 5054848, gflops_conv: 12.365, gflops: 11.326, paper: "4.63 M, 11.3 (fused, deployed head)"}

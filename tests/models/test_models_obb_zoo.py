@@ -44,6 +44,15 @@ def test_shared_heads_are_within_3_percent_of_paper_004(name):
     assert count_params(build_model(name, nc=5)) == pytest.approx(HEADS[name], rel=0.03)
 
 
+def test_dyhead_alone_is_within_1_percent_of_paper_004_and_is_cbam_dyhead_less_cbam():
+    alone = count_params(build_model("yolov8n-obb-dyhead.yaml", nc=5))
+    assert alone == pytest.approx(3.323e6, rel=0.01)  # Table 4, "Baseline + Dyhead"
+    cbam = count_params(build_model("yolov8n-obb-cbam.yaml", nc=5)) - count_params(
+        build_model("yolov8n-obb.yaml", nc=5)
+    )
+    assert alone == count_params(build_model("yolov8n-obb-cbam-dyhead.yaml", nc=5)) - cbam
+
+
 def test_ladh_is_lighter_than_the_obb_head_unlike_the_paper_figure():
     # The documented LADH layout (depthwise-separable box branch, 1x1 class branch) is lighter than
     # the OBB head; paper 004's 3.128 M is heavier than its own baseline (docs/blocks-obb.md).

@@ -15,6 +15,14 @@ def test_conv_flops_by_hand():
     assert count_flops_conv_modules(model, imgsz=16) * 1e9 == pytest.approx(expected)
 
 
+def test_transposed_conv_flops_by_hand():
+    # a 1x1 conv to 4 channels, then kernel 2, stride 2, groups 2: each of the 4 x 8 x 8 input
+    # elements meets 6 / 2 = 3 kernels of 2 x 2 (the output is 6 x 16 x 16)
+    model = nn.Sequential(nn.Conv2d(3, 4, 1), nn.ConvTranspose2d(4, 6, 2, stride=2, groups=2))
+    expected = 2 * (8 * 8 * 4 * 3) + 2 * (4 * 8 * 8) * 3 * 4
+    assert count_flops_conv_modules(model, imgsz=8) * 1e9 == pytest.approx(expected)
+
+
 def test_all_operator_flops_count_pointwise_and_pooling():
     class Tiny(nn.Module):
         def __init__(self):

@@ -1,6 +1,7 @@
 """Building blocks, each registered by name for the YAML builder."""
 
 from uadlib.nn import transposed as _transposed  # noqa: F401  (registers nn.ConvTranspose2d)
+from uadlib.nn import v6_rep as _v6_rep  # noqa: F401  (registers BiC)
 from uadlib.nn.activation import activation_factory, make_activation
 from uadlib.nn.anchor_head import AnchorDetect
 from uadlib.nn.attention import CBAM, CBAMC3, ChannelAttention, SpatialAttention

@@ -234,17 +234,20 @@ def count_flops_all(model: nn.Module, imgsz=640, batch: int = 1) -> dict:
 
 @torch.no_grad()
 def count_flops_conv_modules(model: nn.Module, imgsz=640, batch: int = 1) -> float:
-    """GFLOPs of nn.Conv2d / nn.Linear modules only (2 x MACs, bias ignored)."""
+    """GFLOPs of convolution (nn.Conv2d, nn.ConvTranspose2d) and nn.Linear modules only (2 x MACs, bias ignored)."""
     total = 0
 
     def hook(m, inp, out):
         nonlocal total
         if isinstance(m, nn.Conv2d):
             total += 2 * out.numel() * (m.in_channels // m.groups) * math.prod(m.kernel_size)
+        elif isinstance(m, nn.ConvTranspose2d):  # every input element meets C_out / groups kernels
+            total += 2 * inp[0].numel() * (m.out_channels // m.groups) * math.prod(m.kernel_size)
         else:
             total += 2 * out.numel() * m.in_features
 
-    handles = [m.register_forward_hook(hook) for m in model.modules() if isinstance(m, nn.Conv2d | nn.Linear)]
+    counted = nn.Conv2d | nn.ConvTranspose2d | nn.Linear
+    handles = [m.register_forward_hook(hook) for m in model.modules() if isinstance(m, counted)]
     try:
         model(_dummy_input(model, imgsz, batch))
     finally:
