@@ -16,22 +16,35 @@ def randomise_bn(model: torch.nn.Module, seed: int = 0, mean_std: float = 0.5, b
             m.bias.data.copy_(torch.randn(n, generator=g, dtype=m.bias.dtype) * bias_std)
 
 
+def fuse_error(model: torch.nn.Module, imgsz: int = 64) -> float:
+    """Fuse ``model`` (eval mode, BN statistics randomised by the caller) and return the largest change
+    of its output on a random image: boxes relative to the image size, scores as they are.
+
+    Also asserts that the model had BatchNorm layers and that fusing folded every one of them."""
+    x = torch.rand(1, 3, imgsz, imgsz)
+    with torch.no_grad():
+        before = model(x)
+        n_bn = sum(isinstance(m, torch.nn.BatchNorm2d) for m in model.modules())
+        after = model.fuse()(x)
+    assert n_bn > 0 and not any(isinstance(m, torch.nn.BatchNorm2d) for m in model.modules())
+    scale = torch.ones(before.shape[1], 1)
+    scale[:4] = float(imgsz)  # boxes are in pixels
+    return float(((before - after).abs() / scale).max())
+
+
+def parameters_without_gradient(model: torch.nn.Module, imgsz: int = 64) -> list[str]:
+    """Names of the trainable parameters that one backward pass of a training-mode forward leaves without a gradient."""
+    out = model.train()(torch.rand(2, 3, imgsz, imgsz))
+    sum(o.float().pow(2).mean() for o in out).backward()
+    return [n for n, p in model.named_parameters() if p.requires_grad and p.grad is None]
+
+
 @pytest.mark.parametrize("cfg", ["yolov8n.yaml", "yolov8n-obb.yaml", "yolov5s.yaml"])
 def test_fuse_keeps_outputs(cfg):
     torch.manual_seed(0)
     model = build_model(cfg, nc=3).eval()
     randomise_bn(model)
-    x = torch.rand(1, 3, 128, 128)
-    with torch.no_grad():
-        before = model(x)
-        n_bn = sum(isinstance(m, torch.nn.BatchNorm2d) for m in model.modules())
-        model.fuse()
-        after = model(x)
-    assert n_bn > 0 and not any(isinstance(m, torch.nn.BatchNorm2d) for m in model.modules())
-    # boxes are in pixels (up to ~128): compare them relative to the image size
-    scale = torch.ones(before.shape[1], 1)
-    scale[:4] = 128.0
-    assert ((before - after).abs() / scale).max() <= 1e-4
+    assert fuse_error(model, 128) <= 1e-4
 
 
 def test_fuse_is_exact_in_float64():

@@ -12,7 +12,7 @@ import pytest
 import torch
 
 from tests.engine.test_engine_train_learns import learning_run, write_scenes
-from tests.models.test_models_fuse import randomise_bn
+from tests.models.test_models_fuse import fuse_error, parameters_without_gradient, randomise_bn
 from uadlib import build_model
 from uadlib.data import YOLODataset, build_dataloader
 from uadlib.engine import validate
@@ -96,11 +96,7 @@ def test_losses_are_the_anchor_and_anchor_free_objectives():
 @pytest.mark.parametrize("name", MODELS)
 def test_every_parameter_gets_a_gradient(name):
     torch.manual_seed(0)
-    model = build_model(name, nc=2).train()
-    out = model(torch.rand(2, 3, 64, 64))
-    sum(o.float().pow(2).mean() for o in out).backward()
-    missing = [n for n, p in model.named_parameters() if p.requires_grad and p.grad is None]
-    assert missing == []
+    assert parameters_without_gradient(build_model(name, nc=2)) == []
 
 
 @pytest.mark.parametrize("name", MODELS)
@@ -108,14 +104,7 @@ def test_fuse_keeps_outputs(name):
     torch.manual_seed(0)
     model = build_model(name, nc=2).eval()
     randomise_bn(model)
-    x = torch.rand(1, 3, 64, 64)
-    with torch.no_grad():
-        before = model(x)
-        after = model.fuse()(x)
-    assert not any(isinstance(m, torch.nn.BatchNorm2d) for m in model.modules())
-    scale = torch.ones(before.shape[1], 1)
-    scale[:4] = 64.0  # boxes are in pixels
-    assert ((before - after).abs() / scale).max() <= 1e-4
+    assert fuse_error(model) <= 1e-4
 
 
 # the default run exports both files unfused (tests/export/test_export_zoo_onnx.py); this one

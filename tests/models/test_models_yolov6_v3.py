@@ -13,7 +13,7 @@ import torch
 import torch.nn.functional as F
 
 from tests.engine.test_engine_train_learns import learning_run
-from tests.models.test_models_fuse import randomise_bn
+from tests.models.test_models_fuse import fuse_error, parameters_without_gradient, randomise_bn
 from uadlib import build_model
 from uadlib.engine.criterion import loss_class
 from uadlib.export import export_detector, read_metadata
@@ -136,11 +136,7 @@ def test_deployed_head_decodes_plain_distances():
 
 def test_every_parameter_gets_a_gradient():
     torch.manual_seed(0)
-    model = build_model(NAME, nc=2).train()
-    out = model(torch.rand(2, 3, 64, 64))
-    sum(o.float().pow(2).mean() for o in out).backward()
-    missing = [n for n, p in model.named_parameters() if p.requires_grad and p.grad is None]
-    assert missing == []
+    assert parameters_without_gradient(build_model(NAME, nc=2)) == []
 
 
 @pytest.mark.parametrize("deployed", [False, True], ids=["dfl-head", "deployed-head"])
@@ -148,16 +144,9 @@ def test_fuse_keeps_outputs(deployed):
     torch.manual_seed(0)
     model = build_model(deployed_head_config() if deployed else NAME, nc=2).eval()
     randomise_bn(model)
-    x = torch.rand(1, 3, 64, 64)
-    with torch.no_grad():
-        before = model(x)
-        after = model.fuse()(x)
-    assert not any(isinstance(m, torch.nn.BatchNorm2d) for m in model.modules())
+    assert fuse_error(model) <= 1e-4
     reps = [m for m in model.modules() if isinstance(m, RepVGGBlock)]
     assert reps and all(m.conv is not None and m.conv.kernel_size == (3, 3) for m in reps)  # one 3x3 each
-    scale = torch.ones(before.shape[1], 1)
-    scale[:4] = 64.0  # boxes are in pixels
-    assert ((before - after).abs() / scale).max() <= 1e-4
 
 
 def test_export_detector_standard_operators_and_parity(tmp_path):
