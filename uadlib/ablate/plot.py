@@ -1,4 +1,5 @@
-"""plot.png: mAP50 per arm with error bars (sample std over seeds), and mAP50 against parameters."""
+"""plot.png: mAP50 per arm with error bars (sample std over seeds) and the paper's figure where the
+recipe gives one, and mAP50 against parameters."""
 
 from __future__ import annotations
 
@@ -27,10 +28,16 @@ def plot_table(rows: list[dict[str, Any]], out: Path, title: str = "") -> Path |
     names = [r["arm"] for r in done]
     means = [100 * r["mAP50"] for r in done]
     errs = [100 * (r.get("mAP50_std") or 0.0) for r in done]
-    ax.bar(range(len(done)), means, yerr=errs, capsize=4, color="tab:blue", alpha=0.8)
+    spread = any(errs)  # error bars only where some arm has several seeds
+    yerr = errs if spread else None
+    ax.bar(range(len(done)), means, yerr=yerr, capsize=4, color="tab:blue", alpha=0.8, label="measured")
+    paper = [(i, float(r["paper"]["mAP50"])) for i, r in enumerate(done) if "mAP50" in r.get("paper", {})]
+    if paper:  # the recipe's figures are in % already, like the papers' tables
+        ax.plot(*zip(*paper), "kD", markersize=5, label="paper")
+        ax.legend(fontsize=8)
     ax.set_xticks(range(len(done)), names, rotation=30, ha="right", fontsize=8)
     ax.set_ylabel("mAP50 (%)")
-    ax.set_title("mAP50 per arm (± std over seeds)", fontsize=10)
+    ax.set_title("mAP50 per arm" + (" (± std over seeds)" if spread else ""), fontsize=10)
     ax.grid(axis="y", alpha=0.3)
     ax2 = fig.add_subplot(1, 2, 2)
     sized = [r for r in done if "params" in r]
