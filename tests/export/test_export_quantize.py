@@ -68,8 +68,13 @@ def test_deformable_convs_and_the_decode_stay_float(name, models, exported, rect
             assert n.name in keep
         if "/dfl/" in n.name:
             assert n.name in keep
+    scopes = scope_names(model, torch.rand(1, 3, *rect))
+    stem = [k for k in by_name if k.startswith(scopes["model.0"] + "/")]  # the first layer stays float
+    assert stem and set(stem) <= keep
+    if name == "detect":  # and only the first: the next conv is quantized
+        assert not any(k.startswith(scopes["model.1"] + "/") for k in keep)
     # the head's own nodes (decode) are kept; its branch convs are not
-    head = scope_names(model, torch.rand(1, 3, *rect))[f"model.{len(model.model) - 1}"]
+    head = scopes[f"model.{len(model.model) - 1}"]
     own = [k for k in by_name if k.startswith(head + "/") and "/" not in k[len(head) + 1 :]]
     assert own and set(own) <= keep
     assert not any(k.startswith(head + "/cv3") for k in keep)

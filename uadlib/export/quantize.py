@@ -8,8 +8,8 @@ int8: ``onnxruntime.quantization.quantize_static`` on the verified fp32 file, QD
 per-channel symmetric int8 weights, asymmetric uint8 activations whose ranges are calibrated
 (a percentile of each histogram) on letterboxed images of a dataset YAML.  Kept in float: every
 node of a deformable conv and of the block that predicts its offsets and mask (a quantized
-sampling position is a wrong pixel), and the head's decode (box distances, anchors and scores
-share one tensor there).
+sampling position is a wrong pixel), the first layer (its int8 weights on the raw image cost most of
+the accuracy), and the head's decode (box distances, anchors and scores share one tensor there).
 """
 
 from __future__ import annotations
@@ -166,7 +166,8 @@ def float_scopes(model: nn.Module) -> tuple[list[str], list[str]]:
     """(subtrees, own nodes) to keep in float: qualified module names.
 
     ``subtrees``: every deformable conv and the module that calls it with offsets and mask (its
-    offset/mask slicing and sigmoid; DCNv2, DyHead's block), and the head's ``dfl``.  ``own
+    offset/mask slicing and sigmoid; DCNv2, DyHead's block), the first layer (the stem conv) and the
+    head's ``dfl``.  ``own
     nodes``: the head itself, whose direct nodes are the decode (its branch convs are quantized).
     """
     names = {m: n for n, m in model.named_modules()}
@@ -181,6 +182,9 @@ def float_scopes(model: nn.Module) -> tuple[list[str], list[str]]:
             if not isinstance(parent, (nn.ModuleList, nn.Sequential)) and type(parent).__name__ != "DeformGN":
                 subtrees.add(".".join(parts[:cut]))
                 break
+    # the stem: its int8 weights on the raw image cost most of int8's accuracy (yolov8n on the flight
+    # scenes: mAP50 0.764 with it quantized, 0.782 in float, fp32 0.786; docs/export.md)
+    subtrees.add(names[model.model[0]])
     head_name = names[model.head]
     if isinstance(getattr(model.head, "dfl", None), nn.Module):
         subtrees.add(f"{head_name}.dfl")
