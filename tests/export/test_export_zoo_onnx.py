@@ -9,8 +9,10 @@ from uadlib.export import export_onnx, verify_onnx
 from uadlib.models.zoo import zoo_files
 
 # The full-size DyHead tower takes ~12 s to trace; the default run exports a small DyHead instead
-# (test_export_detector.py), and the full one runs with -m slow.
+# (test_export_detector.py), and the full one runs with -m slow. V2 and V3 (~4 s each) share their
+# deformable blocks with V4 and their layouts with Base and V1, which the default run exports.
 LONG = {"yolov8n-obb-cbam-dyhead.yaml", "yolov8n-obb-dyhead.yaml", "yolov9t.yaml", "gold-yolo-n.yaml"}
+LONG |= {"uad-yolov8-v2.yaml", "uad-yolov8-v3.yaml"}
 ZOO = [pytest.param(f, marks=pytest.mark.slow) if f in LONG else f for f in zoo_files()]
 STANDARD_DOMAINS = {"", "ai.onnx"}
 

@@ -149,6 +149,7 @@ def test_fuse_keeps_outputs(deployed):
     assert reps and all(m.conv is not None and m.conv.kernel_size == (3, 3) for m in reps)  # one 3x3 each
 
 
+@pytest.mark.slow  # the default run exports the model unfused (tests/export/test_export_zoo_onnx.py)
 def test_export_detector_standard_operators_and_parity(tmp_path):
     torch.manual_seed(0)
     model = build_model(NAME, nc=1).eval()
