@@ -184,7 +184,8 @@ def float_scopes(model: nn.Module) -> tuple[list[str], list[str]]:
                 break
     # the stem: its int8 weights on the raw image cost most of int8's accuracy (yolov8n on the flight
     # scenes: mAP50 0.764 with it quantized, 0.782 in float, fp32 0.786; docs/export.md)
-    subtrees.add(names[model.model[0]])
+    layers = model.get_submodule("model")
+    subtrees.add(names[next(iter(layers.children()))])
     head_name = names[model.head]
     if isinstance(getattr(model.head, "dfl", None), nn.Module):
         subtrees.add(f"{head_name}.dfl")
