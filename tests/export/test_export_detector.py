@@ -70,6 +70,7 @@ def test_the_callers_model_is_left_alone(models, exported):
     assert all(m.onnx_op == "GridSample" for m in model.modules() if hasattr(m, "onnx_op"))
 
 
+@pytest.mark.slow  # ~5 s; the default run exports V4 as GridSample in tests/export/test_export_zoo_onnx.py
 def test_gridsample_path_below_opset_19(models, exported):
     report = exported("v4", opset=17)
     ops = {n.op_type for n in onnx.load(str(report.path)).graph.node}
