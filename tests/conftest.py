@@ -17,6 +17,19 @@ def pytest_collection_modifyitems(config, items):
             item.add_marker(skip_gpu)
 
 
+@pytest.fixture
+def one_thread():
+    """torch on one intra-op thread for the test, restored after it: tiny models run fastest on one
+    thread, and on a busy machine two threads mostly wait for each other. Folders of tiny-model tests
+    turn it on for every test (``tests/engine``, ``tests/runtime``, ``tests/ablate`` conftests)."""
+    import torch
+
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(n)
+
+
 def _reference_dir() -> Path | None:
     """Where the reference fixtures live: ``$UADLIB_REFERENCE_DIR``, else ``shared/reference`` beside the checkout."""
     explicit = os.environ.get("UADLIB_REFERENCE_DIR")

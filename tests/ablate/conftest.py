@@ -3,7 +3,6 @@
 from pathlib import Path
 
 import pytest
-import torch
 import yaml
 
 from uadlib.data.synth import make_uad_dataset
@@ -12,11 +11,8 @@ TINY = {"scales": {"t": [0.33, 0.0625, 1024]}, "scale": "t"}  # yolov8 at 8-64 c
 
 
 @pytest.fixture(autouse=True)
-def one_thread():
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
+def _every_test_on_one_thread(one_thread):
+    """tests/conftest.py's ``one_thread`` for every test of this folder."""
 
 
 @pytest.fixture(scope="session")

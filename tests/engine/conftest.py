@@ -3,19 +3,14 @@
 from pathlib import Path
 
 import pytest
-import torch
 
 from uadlib.data.synth import make_uad_dataset
 from uadlib.models.zoo import resolve_config
 
 
 @pytest.fixture(autouse=True)
-def one_thread():
-    """Tiny models run fastest on one thread; on a busy machine two threads mostly wait for each other."""
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
+def _every_test_on_one_thread(one_thread):
+    """tests/conftest.py's ``one_thread`` for every test of this folder."""
 
 
 def tiny_model_config(base: str = "yolov8.yaml") -> dict:

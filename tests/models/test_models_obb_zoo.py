@@ -26,12 +26,7 @@ HEADS = {"yolov8n-obb-lscd.yaml": 2.381e6, "yolov8n-obb-lsdecd.yaml": 2.597e6, "
 ZOO = [*ATTENTION, *HEADS]
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
+pytestmark = pytest.mark.usefixtures("one_thread")  # tests/conftest.py
 
 
 @pytest.mark.parametrize(("name", "paper"), ATTENTION.items())

@@ -27,12 +27,8 @@ NAMES = ["pole", "tree", "car"]
 
 
 @pytest.fixture(autouse=True)
-def one_thread():
-    """Tiny models run fastest on one thread; on a busy machine two threads mostly wait for each other."""
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
+def _every_test_on_one_thread(one_thread):
+    """tests/conftest.py's ``one_thread`` for every test of this folder."""
 
 
 @contextmanager
