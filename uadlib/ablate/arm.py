@@ -23,7 +23,7 @@ import torch
 
 from uadlib.ablate.plan import Settings, arm_config, differences, fingerprint
 from uadlib.ablate.recipe import Recipe, RecipeError
-from uadlib.core.files import RunDirLocked, RunLock, atomic_write
+from uadlib.core.files import RunDirLocked, RunLock, write_json
 from uadlib.engine.trainer import Trainer
 
 EpochCallback = Callable[[str, int, int, int, float], None]  # arm, seed, epochs done, epochs, seconds
@@ -44,12 +44,6 @@ class _ReportingTrainer(Trainer):
         if self.on_epoch is not None and self.main:
             self.on_epoch(epoch + 1, int(self.cfg["epochs"]), time.perf_counter() - t0)
         return stop
-
-
-def write_json(path: Path, obj: Any) -> None:
-    """Atomically: a reader (``--report`` while arms run) never sees half a file."""
-    with atomic_write(path, "w", encoding="utf-8", fsync=False) as f:
-        json.dump(obj, f, indent=2, default=str)
 
 
 def read_json(path: Path) -> dict | None:

@@ -18,13 +18,13 @@ from typing import Any
 
 import yaml
 
-from uadlib.ablate.arm import arm_dir, profile_arm, read_json, run_arm, write_json
+from uadlib.ablate.arm import arm_dir, profile_arm, read_json, run_arm
 from uadlib.ablate.emit import EMITTERS
 from uadlib.ablate.plan import Settings, apply_settings, arm_config, make_settings, results_dir
 from uadlib.ablate.progress import Progress, duration
 from uadlib.ablate.recipe import Recipe, RecipeError, parse_recipe, read_recipe
 from uadlib.ablate.table import write_table
-from uadlib.core.files import RunDirLocked, RunLock
+from uadlib.core.files import RunDirLocked, RunLock, write_json
 from uadlib.engine.data_setup import locate_data
 from uadlib.models.builder import ConfigError
 from uadlib.models.zoo import locate as locate_model

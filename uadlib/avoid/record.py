@@ -17,7 +17,7 @@ from typing import Any
 
 from uadlib.avoid.overlay import detection_distances, draw_decision
 from uadlib.avoid.pipeline import STAGES, FrameOutcome
-from uadlib.core.files import atomic_write
+from uadlib.core.files import write_json
 from uadlib.runtime.frames_out import FrameSink
 
 
@@ -91,6 +91,5 @@ class AvoidRecorder:
         self._jsonl.close()
         self._frames.close()
         summary = self.summary(**extra)
-        with atomic_write(self.save_dir / "summary.json", "w", fsync=False, encoding="utf-8") as f:
-            f.write(json.dumps(summary, indent=2) + "\n")
+        write_json(self.save_dir / "summary.json", summary)
         return summary

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import tempfile
 from collections.abc import Iterator
@@ -72,6 +73,14 @@ def atomic_write(
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def write_json(path: str | os.PathLike, obj: Any) -> Path:
+    """``obj`` as indented JSON (values JSON lacks, such as paths, as their text), written atomically:
+    a reader beside a running job never sees half a file. No fsync: these are reports, not checkpoints."""
+    with atomic_write(path, "w", encoding="utf-8", fsync=False) as f:
+        f.write(json.dumps(obj, indent=2, default=str) + "\n")
+    return Path(path)
 
 
 class RunDirLocked(RuntimeError):

@@ -12,13 +12,12 @@ Layout of the run folder::
 from __future__ import annotations
 
 import csv
-import json
 import math
 from collections import Counter
 from pathlib import Path
 from typing import Any
 
-from uadlib.core.files import atomic_write
+from uadlib.core.files import write_json
 from uadlib.runtime.frames_out import FrameSink
 from uadlib.track.servo import Command
 from uadlib.track.state import TrackState
@@ -102,6 +101,5 @@ class TrackRecorder:
         self._csv_file.close()
         self._frames.close()
         summary = self.summary(**extra)
-        with atomic_write(self.save_dir / "summary.json", "w", fsync=False, encoding="utf-8") as f:
-            f.write(json.dumps(summary, indent=2) + "\n")
+        write_json(self.save_dir / "summary.json", summary)
         return summary
