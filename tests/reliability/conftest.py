@@ -13,7 +13,7 @@ assert _spec is not None and _spec.loader is not None
 _engine = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(_engine)
 
-one_thread = _engine.one_thread
+_every_test_on_one_thread = _engine._every_test_on_one_thread  # tests/conftest.py's one_thread, autouse
 uad_1cls = _engine.uad_1cls
 tiny_model_config = _engine.tiny_model_config
 

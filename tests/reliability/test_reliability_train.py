@@ -280,6 +280,17 @@ def test_thread_count_follows_the_usable_cores_the_load_and_the_key():
     assert thread_count(None, cores=2, load=9.0, current=2)[0] == 1  # never 0
 
 
+def test_one_thread_either_way_measures_no_load(monkeypatch):
+    from uadlib.engine import data_setup
+
+    def fail(*_a, **_k):
+        raise AssertionError("measured the load although the answer is 1 thread anyway")
+
+    monkeypatch.setattr(data_setup, "busy_elsewhere", fail)
+    assert thread_count(None, cores=8, current=1)[0] == 1  # OMP_NUM_THREADS=1
+    assert thread_count(None, world_size=2, cores=2, current=2)[0] == 1  # one core per rank
+
+
 STAT = """cpu  400 0 100 1000 0 0 0 0 0 0
 cpu0 100 0 25 250 0 0 0 0 0 0
 cpu1 {u1} 0 25 {i1} 0 0 0 0 0 0

@@ -197,10 +197,12 @@ def thread_count(
     if requested is not None:
         return max(1, int(requested)), "threads key"
     cores = usable_cores() if cores is None else cores
-    if load is None:
-        load = busy_elsewhere()
     current = torch.get_num_threads() if current is None else current
     share = max(1, cores // max(1, world_size))
+    if min(share, current) <= 1:  # one thread whatever the load: skip the quarter second of measuring it
+        return 1, f"automatic: {cores} usable cores, world size {world_size}, torch set to {current} thread(s)"
+    if load is None:
+        load = busy_elsewhere()
     idle = max(1, cores - int(round(load)))
     n = max(1, min(share, idle, current))
     return n, f"automatic: {cores} usable cores, {load:.1f} busy elsewhere, world size {world_size}"
