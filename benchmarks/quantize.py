@@ -13,6 +13,12 @@ file in onnxruntime at batch 1: one warm-up call each, then ``--rounds`` rounds 
 runs once on the same letterboxed image, in the same order (interleaved, so that a change in
 machine load hits all alike), sessions without busy-waiting threads. Latency is the median over
 rounds; ratios are fp32's median over the variant's (above 1: faster than fp32).
+
+``--int8-variants`` also evaluates int8 files made otherwise than the exporter's default, to show
+what each choice of ``uadlib.export.quantize`` is worth (the benchmark swaps the module's
+calibration percentile and the scopes it keeps in float, for that file only): the stem quantized
+too; 256 calibration images; percentile 99.99; the head's prediction convs kept in float; the
+whole head kept in float.
 """
 
 from __future__ import annotations
@@ -29,6 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
+import uadlib.export.quantize as quantize
 from uadlib.cli import val
 from uadlib.core.resources import shipped_path
 from uadlib.export import export_detector
@@ -94,6 +101,58 @@ def bench(weights: str, data: str, imgsz: int, calib_images: int, threads: int, 
     return rows
 
 
+def _scopes_with(extra):
+    """``quantize.float_scopes`` with the scopes ``extra(model, default_subtrees)`` returns instead."""
+    default = quantize.float_scopes
+
+    def scopes(model):
+        subtrees, own = default(model)
+        return sorted(extra(model, set(subtrees))), own
+
+    return scopes
+
+
+def _head_name(model) -> str:
+    return next(n for n, m in model.named_modules() if m is model.head)
+
+
+def _stem_name(model) -> str:
+    stem = next(iter(model.get_submodule("model").children()))
+    return next(n for n, m in model.named_modules() if m is stem)
+
+
+def _prediction_convs(model) -> set[str]:
+    head = _head_name(model)
+    return {f"{head}.{b}.{i}.{len(seq) - 1}" for b in ("cv2", "cv3") for i, seq in enumerate(getattr(model.head, b))}
+
+
+INT8_VARIANTS = {  # name -> (calibration images, percentile, float scopes given the default ones)
+    "stem quantized": (64, None, lambda m, s: s - {_stem_name(m)}),
+    "256 calibration images": (256, None, None),
+    "percentile 99.99": (64, 99.99, None),
+    "head prediction convs float": (64, None, lambda m, s: s | _prediction_convs(m)),
+    "whole head float": (64, None, lambda m, s: s | {_head_name(m)}),
+}
+
+
+def int8_variants(weights: str, data: str, imgsz: int, work: Path) -> dict:
+    rows = {}
+    default_scopes, default_pct = quantize.float_scopes, quantize.CALIB_PERCENTILE
+    for i, (name, (images, pct, scopes)) in enumerate(INT8_VARIANTS.items()):
+        quantize.CALIB_PERCENTILE = pct or default_pct
+        quantize.float_scopes = _scopes_with(scopes) if scopes else default_scopes
+        try:
+            with warnings.catch_warnings(), contextlib.redirect_stdout(io.StringIO()):
+                warnings.simplefilter("ignore")
+                path = export_detector(
+                    weights, work / f"variant{i}.onnx", imgsz=imgsz, int8=True, calib=data, calib_images=images
+                )
+        finally:
+            quantize.float_scopes, quantize.CALIB_PERCENTILE = default_scopes, default_pct
+        rows[name] = {"size_mb": file_size_mb(path), **evaluate(str(path), data, imgsz, work, f"variant{i}")}
+    return rows
+
+
 def _checkpoint(weights: str) -> Path:
     """The file itself, or the shipped checkpoint a bare name stands for (as uad-val reads it)."""
     return shipped_path("weights", weights) or Path(weights)
@@ -126,6 +185,7 @@ def main() -> None:
     ap.add_argument("--calib-images", type=int, default=64)
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--rounds", type=int, default=20)
+    ap.add_argument("--int8-variants", action="store_true", help="also evaluate int8 files made other ways")
     ap.add_argument("--json", default=None, help="also write the figures to this file")
     args = ap.parse_args()
     weights = args.weights or ["uad-yolov8-flight.pt"]
@@ -141,6 +201,11 @@ def main() -> None:
             rows = bench(w, d, args.imgsz, args.calib_images, args.threads, args.rounds, work)
             print(report(w, d, rows), flush=True)
             out[w] = {"data": d, "rows": rows}
+            if args.int8_variants:
+                variants = int8_variants(w, d, args.imgsz, work)
+                for name, r in variants.items():
+                    print(f"int8, {name}: {r['size_mb']:.2f} MB, mAP50 {r['mAP50']:.3f}, mAP50-95 {r['mAP50-95']:.3f}")
+                out[w]["int8_variants"] = variants
     if args.json:
         Path(args.json).write_text(json.dumps(out, indent=2))
 
