@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from uadlib.avoid import adaptive_distances
-from uadlib.sim.obstacle_world import Pose, StereoRig, car, person, pole, render_stereo, tree
 from uadlib.stereo import SGBMConfig, compute_disparity, depth_from_disparity
+from uadlib.worlds.obstacles import Pose, StereoRig, car, person, pole, render_stereo, tree
 
 RIG = StereoRig(width=640, height=480, focal_px=700.0, baseline_m=0.12)
 # f·B / 1 m = 84 px: 96 disparities reach 0.875 m. The smoothness penalties are those of a 1-pixel

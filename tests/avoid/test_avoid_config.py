@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from uadlib.avoid import AvoidanceConfig, AvoidancePlanner, ObstacleKinds, PinholeCamera
-from uadlib.sim.obstacle_world import StereoRig
+from uadlib.sim.flight.calibration import rig_calibration
+from uadlib.worlds.obstacles import StereoRig
 
 
 def test_defaults_are_the_papers_numbers():
@@ -73,7 +74,7 @@ def test_pinhole_camera_from_every_source():
     rig = StereoRig(width=640, height=480, focal_px=700.0, baseline_m=0.12)
     want = PinholeCamera(700.0, 700.0, 319.5, 239.5)
     assert PinholeCamera.of(rig) == want  # fx, fy, cx, cy attributes
-    assert PinholeCamera.of(rig.calibration()) == want  # StereoCalibration: P1
+    assert PinholeCamera.of(rig_calibration(rig)) == want  # StereoCalibration: P1
     assert PinholeCamera.of(rig.K) == want  # a 3x3 matrix
     assert PinholeCamera.of(rig.K.tolist()) == want
 
@@ -83,7 +84,7 @@ def test_pinhole_camera_from_every_source():
 
     assert PinholeCamera.of(WithK(rig.K)) == want
     assert PinholeCamera.of(want) is want
-    assert AvoidancePlanner(rig.calibration()).camera == want
+    assert AvoidancePlanner(rig_calibration(rig)).camera == want
 
 
 @pytest.mark.parametrize(

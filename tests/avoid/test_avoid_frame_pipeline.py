@@ -13,7 +13,8 @@ from uadlib.avoid.overlay import command_text, draw_decision
 from uadlib.avoid.pipeline import STAGES, AvoidancePipeline, default_sgbm
 from uadlib.avoid.record import AvoidRecorder
 from uadlib.runtime.results import Detection
-from uadlib.sim.obstacle_world import Pose, StereoRig, pole, render_stereo, tree
+from uadlib.sim.flight.calibration import rig_calibration
+from uadlib.worlds.obstacles import Pose, StereoRig, pole, render_stereo, tree
 
 RIG = StereoRig().scaled(320, 240)
 
@@ -29,17 +30,17 @@ def _truth(frame):
 
 
 def test_the_sgbm_range_reaches_the_nearest_distance():
-    cfg = default_sgbm(RIG.calibration(), nearest_m=1.0)
+    cfg = default_sgbm(rig_calibration(RIG), nearest_m=1.0)
     assert cfg.num_disparities % 16 == 0
     assert cfg.num_disparities - 1 >= RIG.focal_px * RIG.baseline_m / 1.0
 
 
 def test_the_pipeline_decides_on_its_own_depth_and_detections(frame):
-    pipeline = AvoidancePipeline(_truth(frame), RIG.calibration())
+    pipeline = AvoidancePipeline(_truth(frame), rig_calibration(RIG))
     out = pipeline(frame.left, frame.right)
     assert set(out.timings) == set(STAGES) and all(v >= 0 for v in out.timings.values())
     assert out.depth.shape == frame.depth.shape and out.left.shape == frame.left.shape
-    again = AvoidancePlanner(RIG.calibration()).step(out.detections, out.depth)
+    again = AvoidancePlanner(rig_calibration(RIG)).step(out.detections, out.depth)
     assert again == out.command
     # the pole 4 m ahead fills the centre region: the stereo range of it is close to the truth
     i = list(frame.kinds).index("pole")
@@ -47,13 +48,13 @@ def test_the_pipeline_decides_on_its_own_depth_and_detections(frame):
 
 
 def test_an_image_of_another_size_is_a_clear_error(frame):
-    pipeline = AvoidancePipeline(_truth(frame), RIG.calibration())
+    pipeline = AvoidancePipeline(_truth(frame), rig_calibration(RIG))
     with pytest.raises(ValueError, match="calibration is for 320x240"):
         pipeline(frame.left[:, :300], frame.right[:, :300])
 
 
 def test_a_rotated_rig_is_rectified_before_matching(frame):
-    calib = RIG.calibration()
+    calib = rig_calibration(RIG)
     angle = np.deg2rad(1.0)
     R1 = np.array([[np.cos(angle), 0, np.sin(angle)], [0, 1, 0], [-np.sin(angle), 0, np.cos(angle)]])
     rotated = dataclasses.replace(calib, R1=R1)
@@ -65,7 +66,7 @@ def test_a_rotated_rig_is_rectified_before_matching(frame):
 
 
 def test_overlay_and_recorder_write_what_was_decided(frame, tmp_path):
-    pipeline = AvoidancePipeline(_truth(frame), RIG.calibration())
+    pipeline = AvoidancePipeline(_truth(frame), rig_calibration(RIG))
     out = pipeline(frame.left, frame.right)
     drawn = draw_decision(out.left, out.detections, out.command)
     assert drawn.shape == out.left.shape and not np.array_equal(drawn, out.left)

@@ -296,11 +296,11 @@ def test_planner_uses_the_range_along_the_obstacle_ray():
 
 
 def test_a_detection_far_ahead_does_not_hide_an_undetected_wall():
-    """A tree crown 12 m ahead seen over a wall 2 m ahead: Algorithm 1 as written continues on the tree's
-    distance; with the centre depth always consulted (the default) the nearer wall makes it hover."""
+    """A tree crown 12 m ahead seen over a wall 2 m ahead: Algorithm 1 as written (paper mode) continues on
+    the tree's distance; with the centre depth always consulted (the default) the nearer wall makes it hover."""
     dets, depth = scene(((100, 0, 540, 300), "tree", 12.0))
     depth[200:, :] = 2.0  # the wall: the lower part of the view, no detection for it
-    literal = AvoidancePlanner(CAMERA, AvoidanceConfig(centre_check_always=False)).step(dets, depth)
+    literal = AvoidancePlanner(CAMERA, AvoidanceConfig(mode="paper")).step(dets, depth)
     assert literal.action == "continue" and literal.obstacle_index == 0
     assert literal.distances[0] == pytest.approx(12.0)
     cmd = AvoidancePlanner(CAMERA).step(dets, depth)

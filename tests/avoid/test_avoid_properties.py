@@ -10,6 +10,7 @@ from hypothesis import strategies as st
 
 from uadlib.avoid import (
     ACTIONS,
+    MODES,
     AvoidanceConfig,
     AvoidancePlanner,
     PinholeCamera,
@@ -64,16 +65,17 @@ cameras = st.builds(
     names=st.lists(st.sampled_from(KINDS), min_size=8, max_size=8),
     depth=depth_maps(),
     camera=cameras,
+    mode=st.sampled_from(MODES),
 )
-def test_any_frame_gives_a_valid_command(boxes, names, depth, camera):
+def test_any_frame_gives_a_valid_command(boxes, names, depth, camera, mode):
     dets = [Det(b, n) for b, n in zip(boxes, names)]
-    cmd = AvoidancePlanner(camera).step(dets, depth)
+    cmd = AvoidancePlanner(camera, AvoidanceConfig(mode=mode)).step(dets, depth)
     assert cmd.action in ACTIONS
     assert len(cmd.distances) == len(cmd.overlaps) == len(dets)
     for d in cmd.distances:
         assert math.isnan(d) or CONFIG.min_valid_depth_m < d <= CONFIG.max_valid_depth_m
     assert all(0.0 <= s <= 1.0 for s in cmd.overlaps)
-    if cmd.action == "continue":  # never continue without a valid depth behind the decision
+    if cmd.action == "continue" and mode == "robust":  # never continue without a valid depth behind it
         assert cmd.distance_m > CONFIG.slow_distance_m  # NaN fails this; +inf is a corridor clear as far as seen
     if cmd.action == "avoid":
         h, w = depth.shape

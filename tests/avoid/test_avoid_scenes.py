@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from uadlib.avoid import AvoidancePlanner
-from uadlib.sim.obstacle_world import Pose, StereoRig, pole, render_stereo, wall
 from uadlib.stereo import SGBMConfig, compute_disparity, depth_from_disparity
+from uadlib.worlds.obstacles import Pose, StereoRig, pole, render_stereo, wall
 
 RIG = StereoRig(width=640, height=480, focal_px=700.0, baseline_m=0.12)
 SGBM = SGBMConfig(num_disparities=96, block_size=5, p1=24, p2=96)

@@ -19,7 +19,7 @@ from uadlib.avoid.adaptive import (
 )
 from uadlib.avoid.camera import PinholeCamera
 from uadlib.avoid.command import Command
-from uadlib.avoid.config import ACTIONS, AvoidanceConfig
+from uadlib.avoid.config import ACTIONS, MODES, AvoidanceConfig
 from uadlib.avoid.kinds import ObstacleKinds
 from uadlib.avoid.manoeuvre import Manoeuvre, manoeuvre
 from uadlib.avoid.planner import AvoidancePlanner, centre_action, obstacle_action
@@ -28,6 +28,7 @@ from uadlib.avoid.safe_area import OccupancyGrid, grid_cell_size, largest_free_r
 
 __all__ = [
     "ACTIONS",
+    "MODES",
     "AvoidanceConfig",
     "AvoidancePlanner",
     "Command",

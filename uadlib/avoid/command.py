@@ -31,8 +31,9 @@ class Command:
             "avoid".
         forward_m: e of Eq. 15, the horizontal distance to the safe area's centre; 0.0 unless "avoid".
         distance_m: the distance the decision used: the deciding obstacle's d (Algorithm 2, depth along
-            the optical axis) or the centre region's depth D; NaN when neither was valid, +inf when D
-            found the corridor ahead clear as far as the depth reaches.
+            the optical axis) or the centre region's depth D; NaN when neither was valid (in paper mode
+            also when no detection covers over the threshold), +inf when D found the corridor ahead
+            clear as far as the depth reaches.
         overlap: S of the deciding obstacle; when the centre depth D decided, the largest S of any
             detection (all at or below the threshold), 0.0 without detections.
         reason: a short human-readable explanation.
@@ -41,7 +42,8 @@ class Command:
         centre_region: (x1, y1, x2, y2) pixels of the centre region, clipped to the image.
         distances: Algorithm 2's distance of every detection, in input order (NaN where not ranged).
         overlaps: S of every detection, in input order.
-        obstacle_index: index of the deciding detection, None when the centre depth decided.
+        obstacle_index: index of the deciding detection, None when the centre depth decided (or, in
+            paper mode, when no detection covers over the threshold).
         centre_depth_m: D of the centre region when it was computed (+inf: clear), else NaN.
     """
 

@@ -12,6 +12,9 @@ import numpy as np
 from uadlib.avoid.kinds import ObstacleKinds
 
 ACTIONS = ("continue", "slow", "avoid", "hover_rotate")
+# "robust": Algorithm 1 with the safety rules of docs/avoid.md (the default, the one that flies best);
+# "paper": Algorithm 1 exactly as the pseudo-code of paper 000 writes it.
+MODES = ("robust", "paper")
 
 # Detector class names that mean one of the kinds (lower case). Names not listed here and not a kind
 # themselves, e.g. the single class "obstacle" of a merged-class model, range as ``default_kind``.
@@ -35,15 +38,18 @@ class AvoidanceConfig:
     """Thresholds and sizes of Algorithms 1 and 2, the centre region and the safe-area search.
 
     Decision (Algorithm 1, Fig. 9a):
+        mode: "robust" (default): Algorithm 1 with the library's safety rules: the centre depth D is
+            consulted on every frame and the more urgent decision wins, an overlapping obstacle without
+            a distance is at least "slow", no valid depth gives ``blind_action``, and the safe area must
+            fit the drone and avoid near depths. "paper": Algorithm 1 exactly as written: a frame with
+            any detection decides by the detections alone, "continue" wherever the pseudo-code says so;
+            D only without any detection (docs/avoid.md lists every difference).
         overlap_threshold: an obstacle decides when its box covers more than this share S of the
             centre region (the paper's 10 %).
         slow_distance_m, avoid_distance_m, hover_distance_m: the bands 10 / 6 / 3 m; d in (6, 10] slows,
             (3, 6] avoids through the safe area, <= 3 hovers and rotates, > 10 continues.
-        blind_action: the action when no obstacle is ranged and the centre region has no valid depth
-            (never "continue"): "hover_rotate" (default) or "slow".
-        centre_check_always: also decide by the centre depth D when an obstacle decides, and take the
-            more urgent of the two (False: Algorithm 1 as written, D only without an overlapping
-            obstacle; then a detected tree far ahead hides an undetected wall in front of it).
+        blind_action: "robust" mode's action when no obstacle is ranged and the centre region has no
+            valid depth (never "continue"): "hover_rotate" (default) or "slow".
     Centre region (Sec. 3.3.3):
         centre_square_m, centre_distance_m: the square (1 m) projected from this far ahead (3 m).
         drone_width_m, drone_height_m: the drone's size; the square grows by it on each axis.
@@ -65,7 +71,8 @@ class AvoidanceConfig:
     Safe area (Sec. 3.3.3, Fig. 10):
         grid_cell_px: side of an occupancy cell in pixels.
         grid_max_cells: the cells grow so that neither grid side exceeds this many cells.
-        occupied_depth_m: a valid depth at or below this is an obstacle in the occupancy grid.
+        occupied_depth_m: a valid depth at or below this is an obstacle in the occupancy grid ("robust"
+            mode; in "paper" mode only detection boxes occupy it).
         occupied_cell_fraction: a cell is occupied when this share of its samples is that near.
     """
 
@@ -73,8 +80,8 @@ class AvoidanceConfig:
     slow_distance_m: float = 10.0
     avoid_distance_m: float = 6.0
     hover_distance_m: float = 3.0
+    mode: str = "robust"
     blind_action: str = "hover_rotate"
-    centre_check_always: bool = True
     centre_square_m: float = 1.0
     centre_distance_m: float = 3.0
     drone_width_m: float = 0.5
@@ -106,6 +113,8 @@ class AvoidanceConfig:
                 "AvoidanceConfig needs hover_distance_m < avoid_distance_m < slow_distance_m (finite), got "
                 f"{self.hover_distance_m}, {self.avoid_distance_m}, {self.slow_distance_m}"
             )
+        if self.mode not in MODES:
+            raise ValueError(f"AvoidanceConfig.mode must be one of {MODES}, got {self.mode!r}")
         if self.blind_action not in ("slow", "hover_rotate"):
             raise ValueError(
                 f"AvoidanceConfig.blind_action must be 'slow' or 'hover_rotate', got {self.blind_action!r}"

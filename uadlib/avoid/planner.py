@@ -6,11 +6,18 @@ hover and rotate, beyond 10 m continue. With several such obstacles the nearest 
 only grow more urgent as d shrinks). Without one, the centre region's depth D decides: (3, 10] m slow,
 (0, 3] m hover and rotate, beyond continue (a wall no detector names, Fig. 12d).
 
-Safety rules on top of the paper: an overlapping obstacle without a valid distance is at least
-"slow" (its distance is unknown, not large); no valid D and no ranged obstacle gives
-``blind_action``; "avoid" without a free area the drone fits through becomes "hover_rotate"; and
-(``centre_check_always``, on by default) D is consulted even when an obstacle decides, the more urgent
-of the two decisions winning, so that a detection cannot hide an undetected obstacle in front of it.
+``AvoidanceConfig.mode`` picks how literally:
+
+* "paper": the pseudo-code as written. Any detection sends the frame down the obstacle branch, where
+  a detection with S <= 10 %, with d > 10 m or without a valid d says "continue" and D is not looked
+  at; D decides only when nothing is detected, and no valid D is not "D <= 10 m": continue. The safe
+  area is the largest area no detection box touches, whatever its size.
+* "robust" (default): safety rules on top of the paper. D is consulted on every frame and the more
+  urgent of the two decisions wins, so that a detection cannot hide an undetected obstacle in front
+  of it; an overlapping obstacle without a valid distance is at least "slow" (its distance is
+  unknown, not large); no valid D and no ranged obstacle gives ``blind_action``; near depths occupy
+  the safe-area grid too, and "avoid" without a free area the drone fits through becomes
+  "hover_rotate".
 """
 
 from __future__ import annotations
@@ -69,7 +76,8 @@ def _unpack(detections: Sequence[Any]) -> tuple[np.ndarray, list[str]]:
 
 
 class AvoidancePlanner:
-    """Algorithm 1 on the left camera's detections and depth map, one frame at a time (stateless).
+    """Algorithm 1 on the left camera's detections and depth map, one frame at a time (stateless), in
+    ``config.mode`` ("robust" by default, or "paper": the pseudo-code as written).
 
     Args:
         camera: the rectified left camera, anything :meth:`PinholeCamera.of` reads.
@@ -102,25 +110,100 @@ class AvoidancePlanner:
             "distances": tuple(float(v) for v in distances),
             "overlaps": tuple(float(v) for v in overlaps),
         }
-        candidates = overlaps > cfg.overlap_threshold
+        if cfg.mode == "paper":
+            return self._plan_paper(b, names, d, region, distances, overlaps, common)
+        return self._plan_robust(b, names, d, region, distances, overlaps, common)
+
+    def _plan_robust(
+        self,
+        boxes: np.ndarray,
+        names: Sequence[str],
+        depth: np.ndarray,
+        region: Box,
+        distances: np.ndarray,
+        overlaps: np.ndarray,
+        common: dict[str, Any],
+    ) -> Command:
+        candidates = overlaps > self.config.overlap_threshold
         ranged = candidates & np.isfinite(distances)
         unranged = candidates & ~ranged
-
-        obstacle = None
+        centre = self._centre_decision(depth, region, names, overlaps, unranged)
         if ranged.any():
             i = int(np.argmin(np.where(ranged, distances, np.inf)))
-            obstacle = (i, obstacle_action(float(distances[i]), cfg))
-        centre = None
-        if cfg.centre_check_always or not candidates.any() or unranged.any():
-            centre = self._centre_decision(d, region, names, overlaps, unranged)
-
-        if obstacle is not None and (centre is None or _URGENCY[obstacle[1]] >= _URGENCY[centre["action"]]):
-            i, action = obstacle
-            if centre is not None:
+            action = obstacle_action(float(distances[i]), self.config)
+            # On a tie the ranged obstacle decides: its command carries the manoeuvre.
+            if _URGENCY[action] >= _URGENCY[centre["action"]]:
                 common["centre_depth_m"] = centre["centre_depth_m"]
-            return self._obstacle_command(i, action, b, names, distances, overlaps, d, common)
-        assert centre is not None  # one of the two branches always runs
+                return self._obstacle_command(i, action, boxes, names, distances, overlaps, depth, common)
         return Command(**centre, **common)
+
+    def _plan_paper(
+        self,
+        boxes: np.ndarray,
+        names: Sequence[str],
+        depth: np.ndarray,
+        region: Box,
+        distances: np.ndarray,
+        overlaps: np.ndarray,
+        common: dict[str, Any],
+    ) -> Command:
+        cfg = self.config
+        if not len(boxes):  # "If O_i ... Else": nothing detected, the centre depth D decides
+            return Command(**self._paper_centre_decision(depth, region), **common)
+        # "If S > 10 %" then "If d <= 10 m"; a NaN d fails the comparison like any d > 10 m.
+        candidates = overlaps > cfg.overlap_threshold
+        deciding = candidates & (distances <= cfg.slow_distance_m)
+        if deciding.any():
+            i = int(np.argmin(np.where(deciding, distances, np.inf)))
+            action = obstacle_action(float(distances[i]), cfg)
+            return self._obstacle_command(i, action, boxes, names, distances, overlaps, depth, common)
+        return Command(action="continue", **self._paper_continue(names, distances, overlaps, candidates), **common)
+
+    def _paper_continue(
+        self, names: Sequence[str], distances: np.ndarray, overlaps: np.ndarray, candidates: np.ndarray
+    ) -> dict[str, Any]:
+        """The obstacle branch's two "Continue flight" lines: S <= 10 % for every detection, or d > 10 m
+        (or no valid d) for every one above it."""
+        cfg = self.config
+        if not candidates.any():
+            return {
+                "overlap": float(overlaps.max()),
+                "reason": f"{len(names)} detection(s), none covers over {cfg.overlap_threshold:.0%} of the centre "
+                "region (D is not consulted when an obstacle is detected): continue",
+            }
+        ranged = candidates & np.isfinite(distances)
+        if ranged.any():
+            i = int(np.argmin(np.where(ranged, distances, np.inf)))
+            why = f"at {distances[i]:.2f} m, beyond {cfg.slow_distance_m:g} m"
+        else:
+            i = int(np.argmax(np.where(candidates, overlaps, -1.0)))
+            why = f"without a valid distance, so not within {cfg.slow_distance_m:g} m"
+        return {
+            "distance_m": float(distances[i]),
+            "overlap": float(overlaps[i]),
+            "obstacle_index": i,
+            "reason": f"{names[i]} covers {overlaps[i]:.0%} of the centre region {why}: continue",
+        }
+
+    def _paper_centre_decision(self, depth: np.ndarray, region: Box) -> dict[str, Any]:
+        """The pseudo-code's "Else" branch: 0 < D <= 3 m hover and rotate, 3 < D <= 10 m slow, otherwise
+        (beyond 10 m, clear, or no valid D: "D <= 10 m" does not hold) continue."""
+        cfg = self.config
+        depth_m = centre_depth(depth, region, self.camera, cfg)
+        if math.isfinite(depth_m) and depth_m <= cfg.slow_distance_m:
+            action, why = centre_action(depth_m, cfg), f"centre depth D = {depth_m:.2f} m"
+        elif math.isnan(depth_m):
+            action, why = "continue", f"no valid depth in the centre region, so not D <= {cfg.slow_distance_m:g} m"
+        elif depth_m == math.inf:
+            action, why = "continue", "nothing in the corridor ahead as far as the depth reaches"
+        else:
+            action, why = "continue", f"centre depth D = {depth_m:.2f} m"
+        return {
+            "action": action,
+            "distance_m": depth_m,
+            "reason": f"no detection; {why}: {_WORDS[action]}",
+            "centre_depth_m": depth_m,
+        }
 
     def _centre_decision(
         self, depth: np.ndarray, region: Box, names: Sequence[str], overlaps: np.ndarray, unranged: np.ndarray
@@ -176,15 +259,18 @@ class AvoidancePlanner:
         base = {"distance_m": dist, "overlap": s, "obstacle_index": i, **common}
         if action != "avoid":
             return Command(action=action, reason=f"{what}: {_WORDS[action]}", **base)
-        grid = occupancy_grid(boxes, depth, cfg)
-        need_w, need_h = cam.project_size(*cfg.centre_size_m, dist)
-        area = largest_free_rectangle(grid, need_w, need_h, prefer_near=(cam.cx, cam.cy))
+        if cfg.mode == "paper":
+            # "The largest area free of obstacles": only detections occupy, and any size will do.
+            grid = occupancy_grid(boxes, depth, cfg, near_depths=False)
+            area = largest_free_rectangle(grid, prefer_near=(cam.cx, cam.cy))
+            missing = "no area free of detections"
+        else:
+            grid = occupancy_grid(boxes, depth, cfg)
+            need_w, need_h = cam.project_size(*cfg.centre_size_m, dist)
+            area = largest_free_rectangle(grid, need_w, need_h, prefer_near=(cam.cx, cam.cy))
+            missing = f"no free area fits the drone ({need_w:.0f} x {need_h:.0f} px)"
         if area is None:
-            return Command(
-                action="hover_rotate",
-                reason=f"{what}; no free area fits the drone ({need_w:.0f} x {need_h:.0f} px): hover and rotate",
-                **base,
-            )
+            return Command(action="hover_rotate", reason=f"{what}; {missing}: hover and rotate", **base)
         centre = ((area[0] + area[2]) / 2, (area[1] + area[3]) / 2)
         box = boxes[i]
         obstacle_centre = ((box[0] + box[2]) / 2, (box[1] + box[3]) / 2)

@@ -1,12 +1,13 @@
 """The safe area of paper 000 (Sec. 3.3.3, Figs. 8 and 10): the largest obstacle-free rectangle of the
-image that the drone fits through.
+image (that the drone fits through, in the planner's "robust" mode).
 
-A coarse occupancy grid marks as occupied every cell that a detection box touches and every cell
-where enough of the valid depths are nearer than ``occupied_depth_m`` (undetected obstacles, walls,
-the ground). The largest empty axis-aligned rectangle of the grid whose size is at least the
-required one is found for all (top row, bottom row, right column) at once: per pair of rows, a column
-is free when no occupied cell lies between them, and the run of free columns ending at each column
-is the widest rectangle with those rows and that right edge.
+A coarse occupancy grid marks as occupied every cell that a detection box touches and (unless
+``near_depths=False``, the planner's "paper" mode) every cell where enough of the valid depths are
+nearer than ``occupied_depth_m`` (undetected obstacles, walls, the ground). The largest empty
+axis-aligned rectangle of the grid whose size is at least the required one is found for all (top row,
+bottom row, right column) at once: per pair of rows, a column is free when no occupied cell lies
+between them, and the run of free columns ending at each column is the widest rectangle with those
+rows and that right edge.
 """
 
 from __future__ import annotations
@@ -42,8 +43,14 @@ def _edges(size: int, cell: int) -> np.ndarray:
     return np.append(np.arange(0, size, cell), size).astype(np.float64)
 
 
-def occupancy_grid(boxes: object, depth: np.ndarray, config: AvoidanceConfig) -> OccupancyGrid:
-    """The occupancy grid of an image from its detection boxes and depth map (H, W)."""
+def occupancy_grid(
+    boxes: object, depth: np.ndarray, config: AvoidanceConfig, near_depths: bool = True
+) -> OccupancyGrid:
+    """The occupancy grid of an image from its detection boxes and depth map (H, W).
+
+    ``near_depths=False`` marks only the cells the boxes touch (the paper's "area where no obstacle is
+    detected", Fig. 12); the depth map then gives only the image size.
+    """
     h, w = depth.shape
     cell = grid_cell_size((h, w), config)
     x_edges, y_edges = _edges(w, cell), _edges(h, cell)
@@ -58,6 +65,8 @@ def occupancy_grid(boxes: object, depth: np.ndarray, config: AvoidanceConfig) ->
         x_hit = (b[:, 0:1] < x_edges[None, 1:]) & (b[:, 2:3] > x_edges[None, :-1])
         y_hit = (b[:, 1:2] < y_edges[None, 1:]) & (b[:, 3:4] > y_edges[None, :-1])
         occupied |= (y_hit.T.astype(np.int64) @ x_hit.astype(np.int64)) > 0
+    if not near_depths:
+        return OccupancyGrid(occupied, x_edges, y_edges)
     # About 4 x 4 depth samples per cell are enough to tell a near surface from stray pixels.
     stride = max(cell // 4, 1)
     ys = np.arange(stride // 2, h, stride)
