@@ -85,6 +85,14 @@ def test_shipped_recipe_by_name(tmp_path, capsys):
 
 
 def test_report_of_an_empty_folder(recipe, tmp_path, capsys):
+    (tmp_path / "cli").mkdir()
     assert main([str(recipe), "--report", "--project", str(tmp_path)]) == 0
     md = (tmp_path / "cli" / "table.md").read_text()
     assert "| a |" in md and "| b |" in md and md.count("pending") == 2
+
+
+def test_report_of_a_missing_folder_is_one_line_and_makes_nothing(recipe, tmp_path, capsys):
+    assert main([str(recipe), "--report", "--project", str(tmp_path / "none")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("uad-ablate: error: --report: no results folder") and "\n" not in err
+    assert not (tmp_path / "none").exists()

@@ -10,6 +10,7 @@ interrupted one resumes from its last.pt, and a seed whose recipe changed since 
 
 from __future__ import annotations
 
+import csv
 import json
 import os
 import socket
@@ -23,7 +24,9 @@ import torch
 
 from uadlib.ablate.plan import Settings, arm_config, differences, fingerprint
 from uadlib.ablate.recipe import Recipe, RecipeError
+from uadlib.ablate.stats import plateau_reached
 from uadlib.core.files import RunDirLocked, RunLock, write_json
+from uadlib.engine.distributed import broadcast
 from uadlib.engine.trainer import Trainer
 
 EpochCallback = Callable[[str, int, int, int, float], None]  # arm, seed, epochs done, epochs, seconds
@@ -35,15 +38,59 @@ class ArmChanged(RecipeError):
 
 
 class _ReportingTrainer(Trainer):
-    """The trainer, telling the ablation runner after every epoch (which arm, which epoch, how long)."""
+    """The trainer, telling the ablation runner after every epoch (which arm, which epoch, how long), and
+    stopping a seed once its validation curve has reached the recipe's plateau."""
 
     on_epoch: Callable[[int, int, float], None] | None = None
+    plateau: dict[str, Any] | None = None
 
     def _end_epoch(self, epoch: int, losses: list[float], t0: float, train_s: float) -> bool:
         stop = super()._end_epoch(epoch, losses, t0, train_s)
         if self.on_epoch is not None and self.main:
             self.on_epoch(epoch + 1, int(self.cfg["epochs"]), time.perf_counter() - t0)
+        if self.plateau is not None and not stop:
+            flat = self.main and plateau_epoch(self._run_dir, self.plateau) is not None
+            stop = broadcast(self._ctx, flat)
+            if stop and self.main:  # recorded before the run ends, so a resume after a kill here stops too
+                write_json(self._run_dir / PLATEAU_FILE, {"epoch": epoch + 1, **self.plateau})
         return stop
+
+
+PLATEAU_FILE = "plateau.json"
+
+
+def curve(run: Path, metric: str = "mAP50") -> list[tuple[int, float, float]]:
+    """``(epoch, mAP50, mAP50-95)`` of every epoch in a run's results.csv (empty when it has none yet)."""
+    try:
+        rows = list(csv.DictReader((run / "results.csv").open(encoding="utf-8")))
+    except FileNotFoundError:
+        return []
+    out = []
+    for r in rows:
+        try:
+            out.append((int(r["epoch"]), float(r["metrics/mAP50"]), float(r["metrics/mAP50-95"])))
+        except (KeyError, ValueError, TypeError):
+            continue
+    return out
+
+
+def plateau_epoch(run: Path, plateau: dict[str, Any]) -> int | None:
+    """The epoch at which the run's curve first met the plateau criterion, None if it has not (yet)."""
+    column = 1 if plateau["metric"] == "mAP50" else 2
+    values = [row[column] for row in curve(run)]
+    for n in range(2 * plateau["window"], len(values) + 1):
+        if plateau_reached(values[:n], plateau["window"], plateau["tolerance"]):
+            return n
+    return None
+
+
+def train_seconds(run: Path) -> float:
+    """The wall-clock seconds of a run's epochs (training and validation), from its results.csv."""
+    try:
+        rows = list(csv.DictReader((run / "results.csv").open(encoding="utf-8")))
+    except FileNotFoundError:
+        return 0.0
+    return float(sum(float(r.get("time") or 0.0) for r in rows))
 
 
 def read_json(path: Path) -> dict | None:
@@ -133,12 +180,14 @@ def run_seed(
 ) -> dict[str, Any] | None:
     """Train (or reuse, or continue) one seed of an arm and evaluate it; its eval record (rank 0), else None."""
     cfg = arm_config(recipe, recipe.arm(name), seed, settings)
-    digest = fingerprint(cfg)
+    # the plateau stop changes what a seed computes, so it is part of the fingerprint (absent: as before)
+    recorded = {**cfg, "plateau": recipe.plateau} if recipe.plateau is not None else cfg
+    digest = fingerprint(recorded)
     folder = arm_dir(results, name)
     run = folder / f"seed{seed}"
     meta = read_json(run / "ablate.json")
     if meta is not None and meta.get("fingerprint") != digest:
-        changed = "; ".join(differences(meta.get("config", {}), cfg)[:3]) or "the configuration"
+        changed = "; ".join(differences(meta.get("config", {}), recorded)[:3]) or "the configuration"
         raise ArmChanged(f"{run} was trained with another configuration ({changed}); remove it or use another --name")
     done = read_json(run / "eval.json")
     if done is not None and done.get("fingerprint") == digest:
@@ -151,22 +200,57 @@ def run_seed(
     runtime: dict[str, Any] = {"threads": threads} if threads else {}
     if device is not None:
         runtime["device"] = device
+    if not (run / PLATEAU_FILE).is_file():  # a seed that reached its plateau before a kill is not trained on
+        _train_seed(run, folder, cfg, recorded, digest, recipe.plateau, runtime, on_epoch, name, seed)
+    if _rank() != 0:
+        return None
+    record = {
+        "fingerprint": digest,
+        "seed": seed,
+        **evaluate(run, cfg, recipe.split, threads, recipe.protocol),
+        **training_record(run, cfg),
+    }
+    write_json(run / "eval.json", record)
+    return record
+
+
+def _train_seed(
+    run: Path,
+    folder: Path,
+    cfg: dict[str, Any],
+    recorded: dict[str, Any],
+    digest: str,
+    plateau: dict[str, Any] | None,
+    runtime: dict[str, Any],
+    on_epoch: EpochCallback | None,
+    name: str,
+    seed: int,
+) -> None:
+    """Train one seed from scratch, or continue it from its last.pt."""
     if (run / "weights" / "last.pt").is_file():
         resumed = _ReportingTrainer.resume(run, {**runtime, "verbose": False, "progress": False})
         trainer = cast(_ReportingTrainer, resumed)
     else:
         if _rank() == 0:
-            write_json(run / "ablate.json", {"fingerprint": digest, "config": cfg})
+            write_json(run / "ablate.json", {"fingerprint": digest, "config": recorded})
         where = {"project": str(folder), "name": run.name, "exist_ok": True}
         trainer = _ReportingTrainer({**cfg, **where, **runtime})
+    trainer.plateau = plateau
     if on_epoch is not None:
         trainer.on_epoch = lambda done_, total, s: on_epoch(name, seed, done_, total, s)
     trainer.fit()
-    if _rank() != 0:
-        return None
-    record = {"fingerprint": digest, "seed": seed, **evaluate(run, cfg, recipe.split, threads, recipe.protocol)}
-    write_json(run / "eval.json", record)
-    return record
+
+
+def training_record(run: Path, cfg: dict[str, Any]) -> dict[str, Any]:
+    """How long a seed trained: epochs run, why it stopped (the plateau or the epoch budget), seconds."""
+    stopped = read_json(run / PLATEAU_FILE)
+    epochs = len(curve(run))
+    return {
+        "epochs_trained": epochs,
+        "epochs_max": int(cfg["epochs"]),
+        "stopped": "plateau" if stopped is not None else ("epochs" if epochs >= int(cfg["epochs"]) else "early"),
+        "train_s": round(train_seconds(run), 1),
+    }
 
 
 def evaluate(

@@ -38,6 +38,9 @@ COLUMNS = {
     "cpu_ms": "CPU latency (ms)",
     "cpu_fps": "CPU FPS",
     "gpu_fps": "GPU FPS",
+    "epochs": "Epochs (mean/seed)",
+    "train_min": "Train time (min/seed)",
+    "vs_prev": "ΔmAP50 vs row above (Welch p)",
 }
 PROFILE_DEFAULTS = {"gflops_imgsz": 640, "latency_imgsz": 640, "threads": 1, "runs": 20, "warmup": 3}
 QUICK_DEFAULTS = {"epochs": 2, "imgsz": 128}
@@ -59,7 +62,11 @@ TOP_KEYS = (
     "split",
     "protocol",
     "slurm",
+    "plateau",
 )
+# the plateau stop's defaults: window of epochs, tolerance on the metric's fraction (0.01 = 1 point)
+PLATEAU_DEFAULTS = {"window": 5, "tolerance": 0.01, "metric": "mAP50"}
+PLATEAU_METRICS = ("mAP50", "mAP50-95")
 ARM_KEYS = ("name", "model", "overrides", "paper", "note")
 _NAME = re.compile(r"^[A-Za-z0-9_+][A-Za-z0-9._+-]*$")
 
@@ -98,6 +105,7 @@ class Recipe:
     split: str = "val"
     protocol: str = "yolo"  # the mAP columns: the YOLO convention or the COCO protocol (docs/metrics.md)
     slurm: dict[str, Any] = field(default_factory=dict)
+    plateau: dict[str, Any] | None = None  # stop an arm-seed once its curve is flat (see PLATEAU_DEFAULTS)
     paper: str = ""
     source: str | None = None
     raw: dict[str, Any] = field(default_factory=dict)
@@ -173,6 +181,7 @@ def parse_recipe(
         split=_split(data.get("split", "val"), where),
         protocol=_protocol(data.get("protocol", "yolo"), where),
         slurm=_mapping(data.get("slurm"), where, "slurm"),
+        plateau=_plateau(data.get("plateau"), where),
         source=source,
         raw=data,
     )
@@ -332,3 +341,26 @@ def _split(v: Any, where: str) -> str:
     if v not in ("train", "val", "test"):
         raise RecipeError(f"{where}: key 'split': expected train, val or test, got {v!r}")
     return str(v)
+
+
+def _plateau(v: Any, where: str) -> dict[str, Any] | None:
+    """``plateau: 5`` (the window) or ``plateau: {window: 5, tolerance: 0.01, metric: mAP50}``; None: off."""
+    if v is None or v is False:
+        return None
+    given = {"window": v} if isinstance(v, int) and not isinstance(v, bool) else _mapping(v, where, "plateau")
+    out = dict(PLATEAU_DEFAULTS)
+    for k, x in given.items():
+        if k not in PLATEAU_DEFAULTS:
+            raise RecipeError(f"{where}: key 'plateau': unknown key {k!r}{suggest(k, PLATEAU_DEFAULTS)}")
+        out[k] = _number(x)
+    w, tol, metric = out["window"], out["tolerance"], out["metric"]
+    if not isinstance(w, int) or isinstance(w, bool) or w < 1:
+        raise RecipeError(f"{where}: key 'plateau.window': expected an integer >= 1, got {w!r}")
+    if not isinstance(tol, (int, float)) or isinstance(tol, bool) or not 0 <= tol < 1:
+        raise RecipeError(
+            f"{where}: key 'plateau.tolerance': expected a fraction in [0, 1) (0.01 = 1 point), got {tol!r}"
+        )
+    if metric not in PLATEAU_METRICS:
+        choices = ", ".join(PLATEAU_METRICS)
+        raise RecipeError(f"{where}: key 'plateau.metric': expected one of {choices}, got {metric!r}")
+    return {"window": w, "tolerance": float(tol), "metric": metric}

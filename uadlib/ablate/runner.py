@@ -23,7 +23,7 @@ from uadlib.ablate.emit import EMITTERS
 from uadlib.ablate.plan import Settings, apply_settings, arm_config, make_settings, results_dir
 from uadlib.ablate.progress import Progress, duration
 from uadlib.ablate.recipe import Recipe, RecipeError, parse_recipe, read_recipe
-from uadlib.ablate.table import write_table
+from uadlib.ablate.table import collect, significance_lines, write_table
 from uadlib.core.files import RunDirLocked, RunLock, write_json
 from uadlib.engine.data_setup import locate_data
 from uadlib.models.builder import ConfigError
@@ -117,6 +117,10 @@ def run(
     if int(os.environ.get("RANK", "0")) != 0:  # a torchrun rank besides 0: train, leave the rest to rank 0
         run_arm(recipe, names[0], results, settings, threads=threads, device=device, profile=False)
         return results
+    if report and not results.is_dir():  # a report never makes a folder: there would be nothing in it
+        raise RecipeError(
+            f"--report: no results folder {results}; run the recipe first, or name its folder with --name"
+        )
     results.mkdir(parents=True, exist_ok=True)
     _save_state(recipe, results, settings)
     if not report:
@@ -126,6 +130,8 @@ def run(
         f"uad-ablate: table in {paths['md']} and {paths['csv']}"
         + (f", plot {paths['plot']}" if "plot" in paths else "")
     )
+    for line in significance_lines(collect(recipe, results)):
+        printer(f"uad-ablate: {line}")
     return results
 
 

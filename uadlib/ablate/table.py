@@ -13,8 +13,9 @@ import math
 from pathlib import Path
 from typing import Any
 
-from uadlib.ablate.arm import arm_dir, read_json
+from uadlib.ablate.arm import arm_dir, curve, read_json
 from uadlib.ablate.recipe import COLUMNS, Recipe
+from uadlib.ablate.stats import welch
 from uadlib.core.files import RunDirLocked, RunLock, atomic_write
 
 METRICS = ("P", "R", "F1", "mAP50", "mAP50-95")
@@ -62,6 +63,12 @@ def collect(recipe: Recipe, results: Path) -> list[dict[str, Any]]:
         for key in METRICS:
             if evals:
                 row[key], row[f"{key}_std"] = mean_std([float(e[key]) for e in evals])
+        row["per_seed"] = [float(e["mAP50"]) for e in evals]
+        trained = [e for e in evals if "epochs_trained" in e]
+        if trained:
+            row["epochs"] = mean_std([float(e["epochs_trained"]) for e in trained])[0]
+            row["train_min"] = mean_std([float(e["train_s"]) / 60 for e in trained])[0]
+            row["plateau"] = f"{sum(e.get('stopped') == 'plateau' for e in trained)}/{len(trained)}"
         prof: dict[str, Any] = read_json(folder / "profile.json") or {}
         for key in ("params", "size_mb", "gflops", "gflops_conv", "cpu_ms", "cpu_fps", "gpu_fps"):
             if key in prof:
@@ -69,7 +76,27 @@ def collect(recipe: Recipe, results: Path) -> list[dict[str, Any]]:
         row["profile"] = prof
         row["paper"] = dict(arm.paper)
         rows.append(row)
+    for above, row in zip(rows, rows[1:]):  # each arm against its neighbour above, over the seeds
+        test = welch(row["per_seed"], above["per_seed"])
+        if test is not None:
+            row.update(vs_prev=test.diff, vs_prev_t=test.t, vs_prev_df=test.df, vs_prev_p=test.p)
+            row["vs_arm"] = above["arm"]
     return rows
+
+
+def significance_lines(rows: list[dict[str, Any]], alpha: float = 0.05) -> list[str]:
+    """One sentence per neighbouring pair of arms: the mAP50 difference and whether it exceeds the seeds' spread."""
+    out = []
+    for row in rows:
+        if "vs_prev" not in row:
+            continue
+        verdict = "beyond the seeds' spread" if row["vs_prev_p"] < alpha else "within the seeds' spread"
+        out.append(
+            f"{row['arm']} vs {row['vs_arm']}: {100 * row['vs_prev']:+.1f} mAP50 points, "
+            f"Welch t = {row['vs_prev_t']:.2f}, df = {row['vs_prev_df']:.1f}, p = {row['vs_prev_p']:.3f}: "
+            f"{verdict} (alpha {alpha})"
+        )
+    return out
 
 
 def _cell(row: dict[str, Any], key: str) -> str:
@@ -81,6 +108,11 @@ def _cell(row: dict[str, Any], key: str) -> str:
         digits = 3 if key == "F1" else 1
         text = f"{v * scale:.{digits}f}"
         return text + (f" ± {std * scale:.{digits}f}" if std is not None else "")
+    if key == "vs_prev":
+        star = "*" if row["vs_prev_p"] < 0.05 else ""
+        return f"{100 * v:+.1f}{star} (p {row['vs_prev_p']:.3f})"
+    if key == "epochs":
+        return f"{v:.1f}" + (f" ({row['plateau']} plateau)" if row.get("plateau") else "")
     if key == "params":
         return f"{v / 1e6:.2f}"
     if key in ("size_mb", "gflops", "gflops_conv", "cpu_ms"):
@@ -125,6 +157,12 @@ def markdown(recipe: Recipe, rows: list[dict[str, Any]], note: str = "") -> str:
     if prof:
         where = f"CPU latency: median of {recipe.profile['runs']} runs on {prof.get('cpu', 'CPU')}"
         lines += ["", f"{where}, batch 1. Metrics: mean ± sample std over seeds where there are several."]
+    if "vs_prev" in cols and any("vs_prev" in r for r in rows):
+        lines += [
+            "",
+            "Δ: the row's mean mAP50 minus the row above's, in points; p: Welch's two-sided t-test over the seeds "
+            "(unequal variances, Welch-Satterthwaite degrees of freedom); * marks p < 0.05.",
+        ]
     return "\n".join(lines) + "\n"
 
 
@@ -134,6 +172,10 @@ def csv_text(recipe: Recipe, rows: list[dict[str, Any]]) -> str:
     fields = ["arm"]
     for c in cols:
         fields += [c, f"{c}_std"] if c in METRICS else [c]
+        if c == "vs_prev":
+            fields += ["vs_prev_t", "vs_prev_df", "vs_prev_p"]
+        if c == "epochs":
+            fields += ["plateau"]
     papers = paper_keys(rows)
     fields += [f"paper_{k}" for k in papers] + ["seeds", "status", "error"]
     out = io.StringIO()
@@ -151,11 +193,24 @@ def write_table(recipe: Recipe, results: Path, note: str = "") -> dict[str, Path
     from uadlib.ablate.plot import plot_table
 
     rows = collect(recipe, results)
-    paths = {"md": results / "table.md", "csv": results / "table.csv"}
-    for key, text in (("md", markdown(recipe, rows, note)), ("csv", csv_text(recipe, rows))):
+    paths = {"md": results / "table.md", "csv": results / "table.csv", "curves": results / "curves.csv"}
+    texts = {"md": markdown(recipe, rows, note), "csv": csv_text(recipe, rows), "curves": curves_text(recipe, results)}
+    for key, text in texts.items():
         with atomic_write(paths[key], "w", encoding="utf-8", fsync=False) as f:
             f.write(text)
     plot = plot_table(rows, results / "plot.png", recipe.title)
     if plot is not None:
         paths["plot"] = plot
     return paths
+
+
+def curves_text(recipe: Recipe, results: Path) -> str:
+    """Every arm's validation curve per seed as CSV: ``arm,seed,epoch,mAP50,mAP50-95``, one row per epoch."""
+    out = io.StringIO()
+    writer = csv.writer(out, lineterminator="\n")
+    writer.writerow(["arm", "seed", "epoch", "mAP50", "mAP50-95"])
+    for arm in recipe.arms:
+        for seed in recipe.seeds:
+            for epoch, m50, m5095 in curve(arm_dir(results, arm.name) / f"seed{seed}"):
+                writer.writerow([arm.name, seed, epoch, f"{m50:.6g}", f"{m5095:.6g}"])
+    return out.getvalue()

@@ -30,10 +30,12 @@ def _hw(imgsz: int | tuple[int, int]) -> tuple[int, int]:
     return int(h), int(w)
 
 
-def _positions(rng: np.random.Generator, cam: Camera, cls: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _positions(
+    rng: np.random.Generator, cam: Camera, cls: np.ndarray, far_bias: float = 2.0, nearest: float = 1.0
+) -> tuple[np.ndarray, np.ndarray]:
     """Ground rows (far ones more likely) and columns; cars keep to the road, poles line it."""
     n = len(cls)
-    rows = np.array([cam.ground_row(u) for u in rng.random(n) ** 2.0])
+    rows = np.array([cam.ground_row(u) for u in nearest * rng.random(n) ** far_bias])
     xs = rng.uniform(-0.05, 1.05, n) * cam.w
     if cam.road is not None:
         vx, half, tilt = cam.road
@@ -77,6 +79,8 @@ def uad_scene(
     merge_classes: bool = False,
     max_objects: int = 24,
     min_objects: int = 2,
+    far_bias: float = 2.0,
+    nearest: float = 1.0,
 ) -> tuple[np.ndarray, np.ndarray]:
     """One UAV-view obstacle scene.
 
@@ -85,12 +89,17 @@ def uad_scene(
         imgsz: side length, or ``(h, w)``.
         merge_classes: label every obstacle as class 0 (``obstacle``), as paper 000 trains.
         max_objects, min_objects: range of objects placed (some end up hidden or off-image).
+        far_bias: objects stand at depth fraction ``nearest * u ** far_bias`` (u uniform): larger is farther.
+        nearest: the nearest depth fraction an object may stand at (1: the bottom of the image); with
+            ``nearest=0.25, far_bias=1.2`` most objects are under 32 px (the small-object set).
 
     Returns:
         ``(image, labels)``: BGR uint8 ``(h, w, 3)`` and float32 ``(n, 5)`` rows ``cls cx cy w h``
         normalised to the image; classes 0 pole, 1 tree, 2 car, 3 person.
     """
     h, w = _hw(imgsz)
+    if not (far_bias > 0 and 0 < nearest <= 1):
+        raise ValueError(f"need far_bias > 0 and 0 < nearest <= 1, got far_bias={far_bias}, nearest={nearest}")
     if not 0 <= min_objects <= max_objects <= 254:
         raise ValueError(f"need 0 <= min_objects <= max_objects <= 254, got {min_objects}, {max_objects}")
     img, cam = draw_background(rng, h, w)
@@ -98,7 +107,7 @@ def uad_scene(
     p = Painter(img, idmap)
     n = int(rng.integers(min_objects, max_objects + 1))
     cls = rng.choice(4, n, p=CLASS_FREQ)
-    rows, xs = _positions(rng, cam, cls)
+    rows, xs = _positions(rng, cam, cls, far_bias, nearest)
     order = np.argsort(rows, kind="stable")  # far to near: the painter's algorithm does occlusion
     sun_side = 1.0 if rng.random() < 0.5 else -1.0
     scene_light = rng.uniform(0.8, 1.15)
