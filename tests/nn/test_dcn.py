@@ -9,7 +9,15 @@ import torch.nn.functional as F
 from torch.utils.flop_counter import FlopCounterMode
 
 from uadlib.nn import dcn
-from uadlib.nn.dcn import DeformConv2d, ModulatedDeformConv2d, deform_conv2d, deform_conv2d_extra_flops
+from uadlib.nn.dcn import (
+    DeformConv2d,
+    ModulatedDeformConv2d,
+    deform_conv2d,
+    deform_conv2d_extra_flops,
+    gather,
+    gather_inference,
+    grid_sample,
+)
 
 SAMPLINGS = ("gather", "grid_sample")
 
@@ -138,7 +146,7 @@ def test_chunked_gather_matches_unchunked(monkeypatch, name):
     args = (case["x"].requires_grad_(), case["offset"], case["weight"], case["bias"])
     whole = deform_conv2d(*args, mask=case["mask"], sampling="gather", **geo)
     for chunk in (7, 200, 1000):  # one row per band; several rows; several whole images
-        monkeypatch.setattr(dcn, "_CHUNK_POINTS", chunk)
+        monkeypatch.setattr(gather, "_CHUNK_POINTS", chunk)
         torch.testing.assert_close(deform_conv2d(*args, mask=case["mask"], sampling="gather", **geo), whole)
 
 
@@ -288,9 +296,13 @@ def test_auto_sampling_dispatch(monkeypatch):
     """auto: the inference gather without autograd; grid_sample when autograd records, unless >= 64
     channels per group (then the differentiable gather)."""
     calls = []
-    for name in ("_conv_gather", "_conv_gather_inference", "_conv_grid_sample"):
-        real = getattr(dcn, name)
-        monkeypatch.setattr(dcn, name, lambda *a, _real=real, _name=name: calls.append(_name) or _real(*a))
+    for module, name in (
+        (gather, "_conv_gather"),
+        (gather_inference, "_conv_gather_inference"),
+        (grid_sample, "_conv_grid_sample"),
+    ):
+        real = getattr(module, name)
+        monkeypatch.setattr(module, name, lambda *a, _real=real, _name=name: calls.append(_name) or _real(*a))
     m = ModulatedDeformConv2d(2, 2, 3, padding=1)
     x, offset, mask = torch.randn(1, 2, 4, 4), torch.zeros(1, 18, 4, 4), torch.ones(1, 9, 4, 4)
     with torch.no_grad():

@@ -13,8 +13,9 @@ import pytest
 import torch
 import torch.nn.functional as F
 
-from uadlib.nn import C2fDCNv2, DCNv2, dcn
+from uadlib.nn import C2fDCNv2, DCNv2
 from uadlib.nn.dcn import deform_conv2d
+from uadlib.nn.dcn import gather_inference as dcn
 
 
 def _sample(img: torch.Tensor, y: float, x: float) -> torch.Tensor:
