@@ -2,7 +2,7 @@
 
     python benchmarks/avoid.py [--threads 2] [--frames 20] [--imgsz 320 640] [--weights W.pt] [--json out.json]
 
-Frames come from the avoidance simulator (uadlib.sim.obstacle_world, 640x480, f = 700 px, B = 0.12 m,
+Frames come from the avoidance simulator (uadlib.worlds.obstacles, 640x480, f = 700 px, B = 0.12 m,
 random courses of poles, trees, people, cars), seen through a stereo rig with a little lens distortion
 and a 0.5 degree toe-in, so rectification does real work as it does on a physical rig. Every frame
 runs through uadlib.avoid.pipeline.AvoidancePipeline, the code uad-avoid runs. The detector is
@@ -40,14 +40,15 @@ from uadlib.export import export_detector
 from uadlib.models import load_model
 from uadlib.models.predictor import TorchDetector
 from uadlib.runtime import Detector
-from uadlib.sim.obstacle_world import Pose, StereoRig, random_obstacles, render_stereo
+from uadlib.sim.flight.calibration import rig_calibration
 from uadlib.stereo import StereoCalibration
+from uadlib.worlds.obstacles import Pose, StereoRig, random_obstacles, render_stereo
 
 
 def raw_rig(rig: StereoRig) -> StereoCalibration:
     """The ideal rig with a little radial distortion and the right camera toed in by 0.5 degrees: the
     calibration of a real pair, whose images need remapping before SGBM."""
-    ideal = rig.calibration()
+    ideal = rig_calibration(rig)
     D = np.array([-0.05, 0.01, 0.0, 0.0, 0.0])
     angle = np.deg2rad(0.5)
     R = np.array([[np.cos(angle), 0, -np.sin(angle)], [0, 1, 0], [np.sin(angle), 0, np.cos(angle)]])

@@ -2,7 +2,7 @@
 ranging of ``uadlib.stereo.box_depths`` and the plain depth at the box's centre pixel, on rendered
 stereo pairs with SGBM depth (the setting of Table 4).
 
-Rig: 640 x 480, f = 700 px, B = 0.12 m (``uadlib.sim.obstacle_world``); one obstacle straight ahead
+Rig: 640 x 480, f = 700 px, B = 0.12 m (``uadlib.worlds.obstacles``); one obstacle straight ahead
 with its nearest surface at 1, 2, ..., 10 m (the scenes of tests/avoid/test_avoid_accuracy.py); the
 frame's ground-truth box; the truth is the frame's ``ranges`` (minimum true depth over the obstacle's
 pixels). Columns: signed error in percent on the clean SGBM depth and on a copy with 10 % of the
@@ -19,8 +19,8 @@ import math
 import numpy as np
 
 from uadlib.avoid import AvoidanceConfig, adaptive_distances, valid_depths
-from uadlib.sim.obstacle_world import Pose, StereoRig, car, person, pole, render_stereo, tree
 from uadlib.stereo import SGBMConfig, box_depths, compute_disparity, depth_from_disparity
+from uadlib.worlds.obstacles import Pose, StereoRig, car, person, pole, render_stereo, tree
 
 RIG = StereoRig(width=640, height=480, focal_px=700.0, baseline_m=0.12)
 KINDS = ("pole", "tree", "person", "car")

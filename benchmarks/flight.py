@@ -23,10 +23,10 @@ from pathlib import Path
 
 import numpy as np
 
-from uadlib.sim.flight import FlightConfig, FlightResult, simulate_flight
-from uadlib.sim.flight_course import CourseConfig, make_course
-from uadlib.sim.flight_perception import FlightPerception, SGBMDepth, TruthDepth, TruthDetector
-from uadlib.sim.obstacle_world import StereoRig
+from uadlib.sim.flight.course import CourseConfig, make_course
+from uadlib.sim.flight.loop import FlightConfig, FlightResult, simulate_flight
+from uadlib.sim.flight.perception import FlightPerception, SGBMDepth, TruthDepth, TruthDetector
+from uadlib.worlds.obstacles import StereoRig
 
 IMG = Path(__file__).resolve().parents[1] / "docs" / "img"
 
@@ -147,7 +147,7 @@ def main() -> None:
     if args.json is not None:
         args.json.write_text(json.dumps(summaries, indent=1, default=float))
     if figure is not None and not args.no_figure:
-        from uadlib.sim.flight_plots import plot_flight
+        from uadlib.sim.flight.plots import plot_flight
 
         IMG.mkdir(parents=True, exist_ok=True)
         m = figure.metrics()

@@ -27,7 +27,7 @@ BANDS = ((1.0, 2.0), (2.0, 5.0), (5.0, 8.0), (8.0, 12.5))
 
 
 def _truth(seed: int, frames: int):
-    from uadlib.sim import PursuitWorld
+    from uadlib.worlds.pursuit import PursuitWorld
 
     world = PursuitWorld(seed, follower="scripted")
     d, boxes = np.empty(frames), np.full((frames, 4), np.nan)
@@ -48,7 +48,7 @@ def _timed(fn, n: int) -> tuple[float, float]:
 
 
 def _tile(seed: int, frame: int, label: str) -> np.ndarray:
-    from uadlib.sim import PursuitWorld
+    from uadlib.worlds.pursuit import PursuitWorld
 
     world = PursuitWorld(seed, follower="scripted")
     world.seek(frame)
@@ -78,7 +78,7 @@ def main(argv=None) -> None:
     args = parser.parse_args(argv)
     cv2.setNumThreads(1)
     from uadlib.data.synth import pursuit_scene
-    from uadlib.sim import PursuitWorld
+    from uadlib.worlds.pursuit import PursuitWorld
 
     truths = [_truth(seed, args.frames) for seed in range(args.sequences)]
     d = np.concatenate([t[0] for t in truths])

@@ -20,15 +20,9 @@ import numpy as np
 
 from uadlib.sim import (
     SENSOR_PRESETS,
-    FrontoParallelBox,
-    camera_rays,
-    chessboard_texture,
-    look_at_board_poses,
     paper_road_scenario,
     plot_road_comparison,
     plot_road_trajectories,
-    render_board_view,
-    render_rectified_pair,
     run_road_scenario,
 )
 from uadlib.stereo import (
@@ -42,6 +36,14 @@ from uadlib.stereo import (
     range_boxes,
     rectification_maps,
     rectify_pair,
+)
+from uadlib.worlds.stereo_scenes import (
+    FrontoParallelBox,
+    camera_rays,
+    chessboard_texture,
+    look_at_board_poses,
+    render_board_view,
+    render_rectified_pair,
 )
 
 IMG = Path(__file__).resolve().parents[1] / "docs" / "img"

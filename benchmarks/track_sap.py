@@ -10,7 +10,7 @@ With ``--loop`` it also flies the closed pursuit loop (servo, Eqs. 4-7) and prin
     python benchmarks/track_sap.py --model runs/train/pursuit/weights/best.onnx [--seeds 4] [--frames 150]
     python benchmarks/track_sap.py --truth [--loop] [--plot docs/img/track_sap_iou.png]
 
-``--truth`` replaces the detector by the ground-truth stand-in of :mod:`uadlib.sim.pursuit_loop`
+``--truth`` replaces the detector by the ground-truth stand-in of :mod:`uadlib.sim.pursuit.loop`
 (true boxes, jitter, misses, a resolution limit in detector-input pixels): its numbers describe the
 tracker and the loop, not a trained detector. ``--sequences DIR`` reads sequences written by
 ``uad-synth pursuit`` instead of rendering them.
@@ -24,9 +24,9 @@ import time
 
 import numpy as np
 
-from uadlib.sim.pursuit_loop import TruthBoxDetector, iou_xyxy, simulate_pursuit
-from uadlib.sim.pursuit_world import PursuitWorld
+from uadlib.sim.pursuit.loop import TruthBoxDetector, iou_xyxy, simulate_pursuit
 from uadlib.track import FullFrameTracker, SearchAreaConfig, SearchAreaTracker, ServoConfig
+from uadlib.worlds.pursuit.world import PursuitWorld
 
 SPLITS = (("<= 5 m", lambda d: d <= 5.0), ("> 5 m", lambda d: d > 5.0))
 
@@ -44,10 +44,10 @@ class SequenceTruth:
 
 def _sequences(args) -> list:
     if args.sequences:
-        from uadlib.sim.pursuit_sequences import load_sequences
+        from uadlib.worlds.pursuit.sequences import load_sequences
 
         return load_sequences(args.sequences)[: args.seeds]
-    from uadlib.sim.pursuit_sequences import make_pursuit_sequence
+    from uadlib.worlds.pursuit.sequences import make_pursuit_sequence
 
     return [make_pursuit_sequence(seed, args.frames, tuple(args.size)) for seed in range(args.seeds)]
 

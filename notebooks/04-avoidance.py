@@ -18,7 +18,7 @@
 #
 # One stereo frame through the whole avoidance pipeline, then a closed-loop flight:
 #
-# 1. a stereo pair rendered by the simulator's obstacle world (`uadlib.sim.obstacle_world`, exact
+# 1. a stereo pair rendered by the simulator's obstacle world (`uadlib.worlds.obstacles`, exact
 #    ground truth), its SGBM depth (`uadlib.stereo`), and the detections of the shipped
 #    UAD-YOLOv8 exported to ONNX and run by `uadlib.runtime` (no torch);
 # 2. Algorithm 2's distance of every detection against the true range, the centre region, the safe
@@ -46,20 +46,15 @@ from uadlib.runtime import Detector
 from uadlib.sim import (
     FlightConfig,
     FlightPerception,
-    Pose,
-    StereoRig,
     TruthDepth,
     TruthDetector,
-    car,
     image_perception,
     make_course,
-    person,
     plot_flight,
-    pole,
-    render_stereo,
     simulate_flight,
-    tree,
 )
+from uadlib.sim.flight.calibration import rig_calibration
+from uadlib.worlds.obstacles import Pose, StereoRig, car, person, pole, render_stereo, tree
 
 # %% [markdown]
 # ## The detector: the shipped checkpoint, exported at the flight camera's 240 × 320
@@ -86,7 +81,7 @@ rig = StereoRig().scaled(320, 240)
 print(rig)
 obstacles = [pole(0.25, 4.0), person(-1.2, 6.0), tree(2.8, 9.0), car(-4.5, 12.0)]
 frame = render_stereo(obstacles, rig, Pose(altitude=1.5))
-calibration = rig.calibration()
+calibration = rig_calibration(rig)
 pipeline = AvoidancePipeline(detector, calibration, AvoidanceConfig())
 outcome = pipeline(frame.left, frame.right)
 print({k: round(v, 1) for k, v in outcome.timings.items()}, "ms per stage")

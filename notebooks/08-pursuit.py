@@ -20,7 +20,7 @@
 # target with a particle filter, crops the frame around the prediction (the search area proposal)
 # and lets the detector look at that crop only; `VisualServo` turns the tracked box into a
 # high-level command (Eqs. 4-7). Here the detector is a **ground-truth stand-in**
-# (`uadlib.sim.pursuit_loop.TruthBoxDetector`: the true box with edge jitter, random misses and a
+# (`uadlib.sim.pursuit.loop.TruthBoxDetector`: the true box with edge jitter, random misses and a
 # resolution limit), so the figures show how the tracker and the loop behave, not how a trained
 # detector would. A minute or so on two CPU cores.
 
@@ -30,9 +30,9 @@ import time
 import matplotlib.pyplot as plt
 import numpy as np
 
-from uadlib.sim import PursuitWorld, make_pursuit_sequence
-from uadlib.sim.pursuit_loop import TruthBoxDetector, iou_xyxy, simulate_pursuit
+from uadlib.sim.pursuit.loop import TruthBoxDetector, iou_xyxy, simulate_pursuit
 from uadlib.track import SearchAreaTracker, VisualServo, box_size, draw_particles
+from uadlib.worlds.pursuit import PursuitWorld, make_pursuit_sequence
 
 # %% [markdown]
 # ## A pursuit sequence

@@ -1,6 +1,7 @@
 """The deployment side must run on numpy, OpenCV and onnxruntime alone: importing it must not import torch.
 
-(The source-level rules, no application importing ``uadlib.sim`` among them, are in test_import_rules.py.)
+(The source-level rules, no application importing ``uadlib.sim`` and the worlds importing no application among
+them, are in test_import_rules.py.)
 """
 
 import subprocess
@@ -20,6 +21,16 @@ DEPLOYMENT = [
     "uadlib.landing",
     "uadlib.road",
     "uadlib.sim",
+    "uadlib.sim.flight.run",
+    "uadlib.sim.pursuit.loop",
+    "uadlib.sim.road.loop",
+    "uadlib.sim.landing.loop",
+    "uadlib.sim.mission.loop",
+    "uadlib.worlds",
+    "uadlib.worlds.obstacles",
+    "uadlib.worlds.pursuit",
+    "uadlib.worlds.stereo_scenes",
+    "uadlib.worlds.quadrotor",
     "uadlib.mapping",
     "uadlib.stereo",
     "uadlib.data.synth",

@@ -7,6 +7,8 @@ a deployment module pull in torch the first time a code path runs.
 from __future__ import annotations
 
 import ast
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -16,7 +18,9 @@ PACKAGE = Path(__file__).resolve().parents[1] / "uadlib"
 FLOOR = {"core"}
 # the deployment side: numpy, OpenCV and onnxruntime only
 APPLICATIONS = {"runtime", "stereo", "avoid", "track", "mapping", "landing", "road"}
-DEPLOYMENT = APPLICATIONS | {"sim"}
+# the simulated worlds (renderers, scene catalogues) and the closed loops that fly the applications through them
+WORLDS, SIMULATIONS = {"worlds"}, {"sim"}
+DEPLOYMENT = APPLICATIONS | WORLDS | SIMULATIONS
 TORCH_FREE = FLOOR | DEPLOYMENT
 
 
@@ -86,6 +90,29 @@ def test_the_deployment_side_imports_only_the_floor_and_itself():
 
 def test_no_application_imports_the_simulation_package():
     assert _violations(APPLICATIONS | FLOOR, lambda own, target: target != "sim") == []
+
+
+def test_the_worlds_import_no_application_and_no_simulation():
+    assert _violations(WORLDS, lambda own, target: target in FLOOR) == []
+
+
+def test_the_synthetic_data_renders_the_worlds_but_never_imports_the_simulations():
+    """The training side's one way into the simulated worlds: ``data`` (the synthetic generators) may read
+    ``worlds``; the closed loops in ``sim`` import the applications and stay out of a data loader."""
+    assert _violations({"data"}, lambda own, target: target not in SIMULATIONS | APPLICATIONS) == []
+
+
+def test_importing_the_engine_loads_no_application_and_no_simulation():
+    """``import uadlib.engine`` in a fresh interpreter: training needs none of the vehicle's applications
+    (the source rules above cannot see this: a chain of allowed imports may still end in one)."""
+    code = (
+        "import sys, uadlib.engine\n"
+        "banned = ('road', 'landing', 'mapping', 'avoid', 'sim')\n"
+        "print(sorted(m for m in sys.modules if m.startswith('uadlib.') and m.split('.')[1] in banned))\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "[]"
 
 
 def test_only_entry_points_import_cli():

@@ -12,8 +12,9 @@ import torch
 from uadlib import build_model
 from uadlib.cli.avoid import main
 from uadlib.export import detector_metadata, export_onnx
-from uadlib.sim.obstacle_world import Pose, StereoRig, pole, render_stereo
+from uadlib.sim.flight.calibration import rig_calibration
 from uadlib.stereo import save_calibration
+from uadlib.worlds.obstacles import Pose, StereoRig, pole, render_stereo
 
 RIG = StereoRig().scaled(160, 120)
 
@@ -36,7 +37,7 @@ def stereo_dir(tmp_path_factory):
         for side, image in (("left", frame.left), ("right", frame.right)):
             (root / side).mkdir(exist_ok=True)
             cv2.imwrite(str(root / side / f"{i:06d}.png"), image)
-    save_calibration(RIG.calibration(), root / "calib.yaml")
+    save_calibration(rig_calibration(RIG), root / "calib.yaml")
     return root
 
 
@@ -131,7 +132,7 @@ def test_bad_input_gets_one_line_and_status_2(model, stereo_dir, tmp_path, capsy
         "bad_kind": [left, right, "--model", str(model), "--calib", calib, "--kind", "pole"],
         "calib_of_another_size": [left, right, "--model", str(model), "--calib", str(tmp_path / "big.yaml"), "--quiet"],
     }[case]
-    save_calibration(StereoRig().scaled(320, 240).calibration(), tmp_path / "big.yaml")
+    save_calibration(rig_calibration(StereoRig().scaled(320, 240)), tmp_path / "big.yaml")
     with pytest.raises(SystemExit) as exit_info:
         raise SystemExit(main([*args, "--project", str(tmp_path / "runs")]))
     err = capsys.readouterr().err.strip()

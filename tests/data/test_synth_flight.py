@@ -19,7 +19,7 @@ from uadlib.data.synth import (
     make_flight_dataset,
 )
 from uadlib.data.synth import flight as flight_module
-from uadlib.sim import obstacle_world as world
+from uadlib.worlds import obstacles as world
 
 
 def _digest(folder):

@@ -11,7 +11,7 @@ from uadlib.cli.synth import main as synth_main
 from uadlib.data import load_dataset_yaml
 from uadlib.data.synth import PURSUIT_NAMES, default_dataset, ensure_synth_dataset, make_pursuit_dataset, pursuit_scene
 from uadlib.data.synth import pursuit as pursuit_module
-from uadlib.sim.pursuit_sequences import read_sequence
+from uadlib.worlds.pursuit.sequences import read_sequence
 
 SRC = (320, 240)  # crops refer to this frame; only their windows are rendered
 

@@ -6,7 +6,7 @@ import pytest
 
 from uadlib.landing.reference_model import ReferenceModel
 from uadlib.landing.sliding_mode import SlidingModeController, smooth_sign
-from uadlib.sim.quadrotor import PointMassQuadrotor, QuadrotorParams
+from uadlib.worlds.quadrotor import PointMassQuadrotor, QuadrotorParams
 
 
 def test_br_gives_unit_dc_gain_for_any_mass():

@@ -5,7 +5,7 @@ import pytest
 
 from uadlib.road.bicycle import BicycleParams, KinematicBicycle
 from uadlib.road.mpc import LTVMPC, MPCConfig, ObstacleForecast, euler_rollout
-from uadlib.sim.road_metrics import rectangle_corners, separation
+from uadlib.sim.road.metrics import rectangle_corners, separation
 
 
 def straight_reference(z, speed, cfg):

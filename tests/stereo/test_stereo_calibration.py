@@ -4,13 +4,6 @@ import cv2
 import numpy as np
 import pytest
 
-from uadlib.sim.stereo_scenes import (
-    camera_rays,
-    chessboard_texture,
-    look_at_board_poses,
-    project_board,
-    render_board_view,
-)
 from uadlib.stereo import (
     ChessboardSpec,
     calibrate_camera,
@@ -20,6 +13,13 @@ from uadlib.stereo import (
     rectification_maps,
     rectify_pair,
     rectify_points,
+)
+from uadlib.worlds.stereo_scenes import (
+    camera_rays,
+    chessboard_texture,
+    look_at_board_poses,
+    project_board,
+    render_board_view,
 )
 
 SIZE = (640, 480)

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from uadlib.sim.stereo_scenes import FrontoParallelBox, render_rectified_pair
 from uadlib.stereo import SGBMConfig, compute_disparity, depth_from_disparity, depth_sigma
 from uadlib.stereo.disparity import block_texture
+from uadlib.worlds.stereo_scenes import FrontoParallelBox, render_rectified_pair
 
 F, B = 600.0, 0.12
 SIZE = (480, 360)

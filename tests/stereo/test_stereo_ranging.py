@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from uadlib.sim.stereo_scenes import FrontoParallelBox, render_rectified_pair
 from uadlib.stereo import SGBMConfig, box_depths, compute_disparity, depth_from_disparity, range_boxes
+from uadlib.worlds.stereo_scenes import FrontoParallelBox, render_rectified_pair
 
 
 def naive_box_depth(depth, box, fraction, min_valid_fraction):

@@ -7,7 +7,8 @@ Each frame is rectified, ranged by SGBM, detected by the exported model (onnxrun
 ranged per obstacle by Algorithm 2 and decided by Algorithm 1. One JSON command per frame goes to
 stdout; runs/avoid/NAME gets commands.jsonl, the overlays (or a video) and summary.json. With
 ``--sim`` the commands fly the simulated drone, and the summary adds collisions, path completion and
-clearance; ``--truth`` flies it with the ground-truth detector stand-in instead of a model.
+clearance; ``--truth`` flies it with the ground-truth detector stand-in instead of a model (the flight
+is the library's :func:`uadlib.sim.flight.run.fly_course`).
 """
 
 from __future__ import annotations
@@ -123,6 +124,25 @@ def _run_files(args, pairs, pipeline, save_dir: Path) -> dict:
     return summary
 
 
+def _fly(args, save_dir: Path, detector) -> dict:
+    """``--sim``: :func:`uadlib.sim.flight.run.fly_course` with the parsed options; returns the run's summary."""
+    from uadlib.sim.flight.run import fly_course
+
+    flight = fly_course(
+        None if args.truth else args.model,
+        save_dir,
+        args.seed,
+        detector=detector,
+        config=_config(args),
+        max_steps=args.max_steps,
+        draw=not args.no_draw,
+        video=args.video,
+        save_frames=args.save_frames,
+        on_frame=lambda record: _emit(record, args.quiet),
+    )
+    return flight.summary
+
+
 def _check(args, ap: argparse.ArgumentParser) -> None:
     if args.sim:
         if args.left or args.right or args.calib:
@@ -150,11 +170,9 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         if args.sim:
-            from uadlib.cli.avoid_sim import run_sim
-
             detector = None if args.truth else _detector(args)  # a bad model fails before a run folder is made
             save_dir, created = make_run_folder(args)
-            summary = run_sim(args, save_dir, _config(args), detector, _emit)
+            summary = _fly(args, save_dir, detector)
         else:
             pairs, pipeline = _load_files(args)
             save_dir, created = make_run_folder(args)

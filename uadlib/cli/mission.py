@@ -22,8 +22,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    from uadlib.sim.mission import mission_summary, mission_variants, run_mission
-    from uadlib.sim.mission_plots import plot_missions
+    from uadlib.sim.mission.loop import mission_summary, mission_variants, run_mission
+    from uadlib.sim.mission.plots import plot_missions
 
     runs = mission_variants(args.seed)
     logs = {}

@@ -68,7 +68,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.merge_classes and args.kind not in ("uad", "flight"):
         parser.error("--merge-classes applies to 'uad' and 'flight' only")
     if args.kind == "pursuit-sequences":
-        from uadlib.sim.pursuit_sequences import write_sequences
+        from uadlib.worlds.pursuit.sequences import write_sequences
 
         width = args.imgsz or 640
         if width < 16:

@@ -1,4 +1,4 @@
-"""Obstacle scenes rendered by the avoidance simulator's 3-D world (:mod:`uadlib.sim.obstacle_world`).
+"""Obstacle scenes rendered by the avoidance simulator's 3-D world (:mod:`uadlib.worlds.obstacles`).
 
 A detector trained on these images sees, in the closed-loop flight, frames from the very same
 renderer: the left view of the stereo camera flying past poles, trees, cars and persons (the four
@@ -17,7 +17,7 @@ import math
 import cv2
 import numpy as np
 
-from uadlib.sim.obstacle_world import (
+from uadlib.worlds.obstacles import (
     Obstacle,
     Pose,
     StereoRig,

@@ -1,4 +1,4 @@
-"""Drone-detector images from the pursuit world (:mod:`uadlib.sim.pursuit_world`), one class ``drone``.
+"""Drone-detector images from the pursuit world (:mod:`uadlib.worlds.pursuit.world`), one class ``drone``.
 
 Each image is one instant of a random pursuit sequence (a random world seed and a random frame of
 its scripted follower), either the whole frame at the dataset size (what a full-frame detector sees
@@ -21,7 +21,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from uadlib.sim.pursuit_world import PursuitWorld
+from uadlib.worlds.pursuit.world import PursuitWorld
 
 from .flight import flight_hw
 from .writer import _write_dataset

@@ -152,7 +152,7 @@ def make_flight_dataset(
 ) -> Path:
     """Write the flight world's obstacle dataset (classes pole, tree, car, person, or one ``obstacle``).
 
-    The images are left views of :mod:`uadlib.sim.obstacle_world`, the renderer of the closed-loop
+    The images are left views of :mod:`uadlib.worlds.obstacles`, the renderer of the closed-loop
     flight; ``imgsz`` is the width of a 4:3 image or ``(h, w)``. ``scene_kwargs`` go to
     :func:`uadlib.data.synth.flight_scene`. Returns the dataset YAML's path.
     """
