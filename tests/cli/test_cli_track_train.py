@@ -10,7 +10,7 @@ import pytest
 import torch
 
 from uadlib.cli.track_train import main
-from uadlib.engine import action_training_run
+from uadlib.engine.action import run as action_run
 
 TINY = """\
 net: {patch_size: 64, channels: [8, 8, 8], fc: 16, history: 3}
@@ -38,7 +38,7 @@ class _Seq:
 @pytest.fixture
 def toy_data(monkeypatch):
     """Stand-in sequences instead of rendered pursuit sequences (the renderer takes minutes)."""
-    monkeypatch.setattr(action_training_run, "load_training_sequences", lambda cfg, log: ([_Seq(0)], [_Seq(1)]))
+    monkeypatch.setattr(action_run, "load_training_sequences", lambda cfg, log: ([_Seq(0)], [_Seq(1)]))
 
 
 def _one_line_exit_2(capsys, argv):

@@ -8,16 +8,9 @@ import numpy as np
 import pytest
 import torch
 
-from uadlib.engine.action_training import (
-    _optimizer,
-    _reinforce_update,
-    _supervised_epoch,
-    build_net,
-    read_action_checkpoint,
-)
-from uadlib.engine.action_training_config import ActionTrainConfigError, load_config, make_config
-from uadlib.engine.action_training_data import FramePool, Jitter, supervised_batch
-from uadlib.engine.action_training_run import train_actions
+from uadlib.engine.action import ActionTrainConfigError, load_config, make_config, read_action_checkpoint, train_actions
+from uadlib.engine.action.data import FramePool, Jitter, supervised_batch
+from uadlib.engine.action.loop import build_net, make_optimizer, reinforce_update, supervised_epoch
 from uadlib.track.actions import STOP, action_labels
 
 TINY_NET = {"patch_size": 64, "channels": [8, 16, 16], "fc": 32, "history": 4}
@@ -73,7 +66,7 @@ def test_supervised_loss_falls():
         {"net": {**TINY_NET, "dropout": 0.0}, "batches": 4, "batch_frames": 2, "per_frame": 16, "lr": 3e-3}
     )
     net = build_net(cfg)
-    opt = _optimizer(cfg, net, "sl")
+    opt = make_optimizer(cfg, net, "sl")
     pool = FramePool([toy_sequence(0), toy_sequence(1)])
     patches, labels, conf = supervised_batch(
         pool, np.random.default_rng(99), Jitter(), 4, 16, 64, cfg.context, cfg.alpha
@@ -88,7 +81,7 @@ def test_supervised_loss_falls():
     before = held_out_loss()
     rng = np.random.default_rng(0)
     for e in range(5):
-        _supervised_epoch(net, opt, pool, rng, cfg, e)
+        supervised_epoch(net, opt, pool, rng, cfg, e)
     assert held_out_loss() < 0.8 * before
 
 
@@ -110,9 +103,9 @@ def test_reinforce_raises_the_mean_reward_on_a_toy_problem():
         }
     )
     net = build_net(cfg)
-    opt = _optimizer(cfg, net, "rl")
+    opt = make_optimizer(cfg, net, "rl")
     pool, rng = FramePool([toy_sequence(0, n=24, speed=0.1)]), np.random.default_rng(1)
-    rewards = [float(np.mean(_reinforce_update(net, opt, pool, rng, cfg)["rewards"])) for _ in range(30)]
+    rewards = [float(np.mean(reinforce_update(net, opt, pool, rng, cfg)["rewards"])) for _ in range(30)]
     assert np.mean(rewards[-6:]) > np.mean(rewards[:6]) + 0.3
     with torch.no_grad():  # and the learned policy indeed prefers stop on the target
         from uadlib.track.adnet_patch import crop_patches
@@ -166,3 +159,16 @@ def test_bad_configs_name_the_key(tmp_path):
     good.write_text("epochs: 3\nnet: {patch_size: 64}\n")
     assert load_config(good, {"episodes": 5}).episodes == 5
     assert load_config("adnet-pursuit") != make_config()  # a bare name finds the shipped recipe
+
+
+def test_the_engine_package_does_not_load_action_training():
+    """``import uadlib.engine`` stays clear of the action package and, through it, of the deployment side."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, uadlib.engine\n"
+        "print(sorted(m for m in sys.modules if m.startswith(('uadlib.engine.action', 'uadlib.track'))))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=300)
+    assert out.stdout.strip() == "[]"

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import torch
 
-from uadlib.engine.action_training_export import export_action_net
+from uadlib.export.action import export_action_net
 from uadlib.models.action_net import ActionNet, ActionNetConfig, ActionNetProbabilities, CrossChannelLRN
 from uadlib.track.actions import N_ACTIONS
 

@@ -36,7 +36,7 @@ def _moving_square(n: int = 8) -> Seq:
 @pytest.fixture(scope="module")
 def tiny_onnx(tmp_path_factory):
     torch = pytest.importorskip("torch")
-    from uadlib.engine.action_training_export import export_action_net
+    from uadlib.export.action import export_action_net
     from uadlib.models.action_net import ActionNet, ActionNetConfig
 
     torch.manual_seed(0)

@@ -8,29 +8,25 @@ the same detector on whole frames, ``adnet`` the action-decision tracker (``--mo
 action network from uad-track-train; the first box comes from ``--init-box`` or ``--detector``).
 Every frame's box goes through the visual servo (Eqs. 4-7) for the high-level command a follower
 would fly. runs/track/NAME gets tracks.csv (boxes and commands), track.mp4 (or frames/*.jpg with
-``--frames``) and summary.json.
+``--frames``) and summary.json. The run itself is :func:`uadlib.track.run.track_video`.
 """
 
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import sys
-import time
-from pathlib import Path
 
 from uadlib.cli.args import (
     OneLineParser,
     add_run_folder_arguments,
     finish_frames_run,
-    make_run_folder,
     one_line,
     positive_int,
     unit_interval,
 )
+from uadlib.track.run import METHODS, TrackerUnavailable, TrackOptions, track_video
 
 PROG = "uad-track"
-METHODS = ("sap", "full", "adnet")
 
 
 def _box(text: str) -> tuple[float, float, float, float]:
@@ -81,83 +77,28 @@ def _check(args, ap: argparse.ArgumentParser) -> None:
         ap.error("--method adnet needs --init-box X1,Y1,X2,Y2 or --detector DET.onnx for the first box")
 
 
-def _detector(path, args):
-    from uadlib.runtime import Detector
-
-    return Detector(path, conf=args.conf, iou=args.iou, threads=args.threads)
-
-
-def _tracker(args):
-    """The tracker the arguments ask for; a missing or unloadable model raises RuntimeInputError."""
-    from uadlib.track import FullFrameTracker, SearchAreaConfig, SearchAreaTracker
-
-    if args.method == "adnet":
-        try:
-            from uadlib.track.adnet import ActionTracker
-        except ImportError as e:
-            raise _Missing(f"--method adnet: the action-decision tracker is not available ({e})") from None
-        initial = None
-        if args.detector:
-            detector = _detector(args.detector, args)
-
-            def initial(frame):
-                result = detector(frame)
-                if not len(result):
-                    return None, 0.0
-                best = int(result.conf.argmax())
-                return result.xyxy[best], float(result.conf[best])
-
-        return ActionTracker(args.model, detector=initial)
-    config = SearchAreaConfig(conf=args.conf, margin=args.margin, min_crop=args.min_crop, lost_after=args.lost_after)
-    config = dataclasses.replace(config, redetect_conf=max(config.redetect_conf, args.conf))
-    cls = SearchAreaTracker if args.method == "sap" else FullFrameTracker
-    return cls(_detector(args.model, args), config)
+def _options(args) -> TrackOptions:
+    return TrackOptions(
+        model=args.model,
+        method=args.method,
+        detector=args.detector,
+        init_box=args.init_box,
+        reference_size=args.reference_size,
+        conf=args.conf,
+        iou=args.iou,
+        threads=args.threads,
+        margin=args.margin,
+        min_crop=args.min_crop,
+        lost_after=args.lost_after,
+        video=not args.frames,
+        draw=not args.no_draw,
+    )
 
 
-class _Missing(Exception):
-    """A part of uadlib the chosen method needs is not installed."""
-
-
-def _frame_name(frame) -> str:
-    return frame.path.stem if frame.index is None else f"{frame.path.stem}_{frame.index:06d}"
-
-
-def _run(args, files, tracker, save_dir: Path) -> dict:
+def _warn(message: str) -> None:
     from tqdm import tqdm
 
-    from uadlib.runtime.sources import count_frames, iter_frames
-    from uadlib.track import ServoConfig, VisualServo
-    from uadlib.track.draw import draw_track
-    from uadlib.track.record import TrackRecorder
-
-    tracker.reset(args.init_box)
-    servo = VisualServo(ServoConfig(), args.reference_size)
-    if args.init_box and args.reference_size is None:
-        servo.reset(args.init_box)
-    recorder = TrackRecorder(save_dir, draw=not args.no_draw, video=not args.frames)
-    total = count_frames(files)
-    try:
-        for frame in tqdm(
-            iter_frames(files), total=total, desc=PROG, unit="frame", disable=args.quiet, file=sys.stderr
-        ):
-            name = _frame_name(frame)
-            if frame.image is None:
-                recorder.skip(name, frame.problem)
-                where = frame.path.name if frame.index is None else f"{frame.path.name} frame {frame.index}"
-                tqdm.write(f"{PROG}: warning: skipped {where}: {frame.problem}", file=sys.stderr)
-                continue
-            if frame.fps and recorder.frames == 0:
-                recorder.fps = frame.fps
-                servo.config = dataclasses.replace(servo.config, dt=1.0 / frame.fps)
-            t0 = time.perf_counter()
-            state = tracker.update(frame.image)
-            command = servo(None if state.lost else state.xyxy, (frame.image.shape[1], frame.image.shape[0]))
-            ms = (time.perf_counter() - t0) * 1e3
-            image = None if args.no_draw else draw_track(frame.image, tracker, state, command)
-            recorder.write(name, str(frame.path), frame.index, state, command, ms, image)
-    finally:
-        summary = recorder.close(method=args.method, model=str(args.model), reference_size=servo.reference_size)
-    return summary
+    tqdm.write(f"{PROG}: warning: {message}", file=sys.stderr)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -165,20 +106,27 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     _check(args, ap)
     from uadlib.runtime import RuntimeInputError
-    from uadlib.runtime.sources import resolve_source
 
     try:
-        files = resolve_source(args.video)  # a bad source fails before the model loads,
-        tracker = _tracker(args)  # and a bad model before a run folder is made for nothing
-        save_dir, created = make_run_folder(args)
-        summary = _run(args, files, tracker, save_dir)
-    except (RuntimeInputError, _Missing, FileNotFoundError) as e:
+        run = track_video(
+            args.video,
+            _options(args),
+            project=args.project,
+            name=args.name,
+            exist_ok=args.exist_ok,
+            progress=None if args.quiet else PROG,
+            warn=_warn,
+        )
+    except TrackerUnavailable as e:
+        print(f"{PROG}: --method adnet: {one_line(e)}", file=sys.stderr)
+        return 2
+    except (RuntimeInputError, FileNotFoundError) as e:
         print(f"{PROG}: {one_line(e)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=sys.stderr)
         return 130
-    return finish_frames_run(PROG, summary, format_summary(summary), save_dir, created, args.video)
+    return finish_frames_run(PROG, run.summary, format_summary(run.summary), run.save_dir, run.created, args.video)
 
 
 def format_summary(summary: dict) -> str:

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
 from uadlib.cli.args import OneLineParser, add_run_folder_arguments, non_negative_int, positive_int
 
@@ -22,7 +21,7 @@ PROG = "uad-track-train"
 
 def build_parser() -> argparse.ArgumentParser:
     ap = OneLineParser(prog=PROG, description=__doc__.splitlines()[0])
-    ap.add_argument("config", nargs="?", help="training YAML (keys of uadlib.engine.action_training_config)")
+    ap.add_argument("config", nargs="?", help="training YAML (keys of uadlib.engine.action.config)")
     ap.add_argument("--epochs", type=non_negative_int, help="supervised epochs")
     ap.add_argument("--episodes", type=non_negative_int, help="REINFORCE episodes")
     ap.add_argument("--sequences", type=positive_int, help="training sequences (rendered, or the first N of --data)")
@@ -55,41 +54,23 @@ def _overrides(args) -> dict:
     return out
 
 
-def _resume_paths(path: str) -> tuple[Path, Path]:
-    """(run folder, checkpoint) of ``--resume RUN`` or ``--resume RUN/weights/last.pt``."""
-    p = Path(path)
-    return (p, p / "weights" / "last.pt") if p.suffix != ".pt" else (p.parent.parent, p)
-
-
 def _main(args) -> int:
-    import torch
+    from uadlib.engine import action
 
-    from uadlib.core.files import RunLock, increment_path
-    from uadlib.engine import action_training_run as run
-    from uadlib.engine.action_training import read_action_checkpoint
-    from uadlib.engine.action_training_config import load_config, make_config
-
-    if args.threads:
-        torch.set_num_threads(args.threads)
     log = (lambda _m: None) if args.quiet else (lambda m: print(m, flush=True))
     if args.export:
-        best = Path(args.export) if args.export.endswith(".pt") else Path(args.export) / "weights" / "best.pt"
-        print(run.export_best(best))
+        print(action.export_run(args.export, threads=args.threads))
         return 0
-    if args.resume:
-        run_dir, last = _resume_paths(args.resume)
-        ckpt = read_action_checkpoint(last)  # first, so that a broken file is named as such
-        if last.parent.name != "weights":
-            raise ValueError(
-                f"{last}: not in a run's weights/ folder; --resume takes a run folder or its weights/last.pt"
-            )
-        cfg = make_config({**ckpt["cfg"], **_overrides(args)}, str(last))
-    else:
-        cfg = load_config(args.config, _overrides(args))
-        run_dir = increment_path(Path(args.project) / args.name, exist_ok=args.exist_ok)
-    with RunLock(run_dir):
-        train, evals = run.load_training_sequences(cfg, log)
-        result = run.train_actions(cfg, train, run_dir, evals if cfg.export else (), resume=bool(args.resume), log=log)
+    result = action.train(
+        args.config,
+        _overrides(args),
+        resume=args.resume,
+        project=args.project,
+        name=args.name,
+        exist_ok=args.exist_ok,
+        threads=args.threads,
+        log=log,
+    )
     for group, row in result.evaluation.items():
         log(f"{group:>4}: " + " ".join(f"{k} {v:.3g}" for k, v in row.items()))
     print(result.run_dir)

@@ -2,6 +2,7 @@
 
 ``train(cfg) -> run directory`` and ``resume(run_dir)`` are the notebook entry points;
 ``uad-train`` (``uadlib.cli.train``) is the command line. ``validate`` evaluates a model on a loader.
+The action-decision tracker's training is the subpackage ``uadlib.engine.action``, not imported here.
 """
 
 from uadlib.core.files import increment_path

@@ -21,6 +21,7 @@ from dataclasses import asdict, dataclass, fields
 import torch
 from torch import nn
 
+# the seam: the action set is defined once, beside the tracker that reads the exported file
 from uadlib.track.actions import DEFAULT_HISTORY, N_ACTIONS
 
 

@@ -23,6 +23,9 @@ from uadlib.models.checkpoint import load_model, read_checkpoint
 from uadlib.models.detection import DetectionModel
 from uadlib.ops.end2end import postprocessor
 from uadlib.ops.nms import non_max_suppression, non_max_suppression_obb
+
+# the one crossing of this module into the deployment side (allow-listed in tests/test_import_rules.py): the
+# torch twin shares the runtime's pipeline, result types and error type, so .pt and .onnx predict alike
 from uadlib.runtime.base import DetectorBase, positive_int
 from uadlib.runtime.errors import RuntimeInputError
 from uadlib.runtime.metadata import normalize_names, parse_imgsz

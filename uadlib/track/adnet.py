@@ -24,7 +24,8 @@ from uadlib.track.actions import ACTIONS, STOP, ActionHistory, apply_actions, is
 from uadlib.track.adnet_patch import crop_patches
 from uadlib.track.state import TrackState
 
-FORMAT = "uadlib-action-net-1"
+# the metadata tag of an exported action network: read here, written by uadlib.export.action
+ACTION_NET_FORMAT = "uadlib-action-net-1"
 
 # a detector for the first frame (and nothing else): frame -> (xyxy or None, confidence)
 InitialDetector = Callable[[np.ndarray], tuple[np.ndarray | None, float]]
@@ -78,7 +79,7 @@ class ActionNetSession:
         except Exception as e:  # onnxruntime raises its own types for missing or foreign files
             raise ValueError(f"{onnx_path}: not a readable ONNX file ({type(e).__name__})") from None
         meta = parse_metadata(self.session.get_modelmeta().custom_metadata_map)
-        if meta.get("format") != FORMAT:
+        if meta.get("format") != ACTION_NET_FORMAT:
             raise ValueError(f"{onnx_path}: not an action-decision network (metadata format {meta.get('format')!r})")
         if list(meta["actions"]) != list(ACTIONS):
             raise ValueError(f"{onnx_path}: action set {meta['actions']} differs from this library's {list(ACTIONS)}")
@@ -107,7 +108,7 @@ class ActionTracker:
 
     Args:
         onnx_path: a network exported by ``uad-track-train``
-            (:func:`uadlib.engine.action_training_export.export_action_net`).
+            (:func:`uadlib.export.action.export_action_net`).
         config: :class:`ActionTrackerConfig` (None: defaults).
         detector: optional first-frame detector, used when ``reset()`` got no box.
     """

@@ -29,7 +29,7 @@ class ActionTrainConfig:
     net: dict = field(default_factory=dict)  # ActionNetConfig overrides (patch_size, channels, fc, ...)
     alpha: float = 0.03  # ADNet's step size, relative to the box
     context: float = 1.5  # the patch covers the box enlarged by this factor
-    # data: generated pursuit sequences (uadlib.sim.pursuit_sequences) or a folder written by write_sequences
+    # data: generated pursuit sequences (uadlib.worlds.pursuit) or a folder written by write_sequences
     data: str | None = None
     eval_data: str | None = None
     sequences: int = 6

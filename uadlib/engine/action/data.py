@@ -2,7 +2,7 @@
 per-frame tracking episodes (REINFORCE stage), drawn from sequences of frames with ground-truth boxes.
 
 A sequence is anything with ``frames`` (T, H, W, 3) uint8 and ``boxes`` (T, 4) float xyxy, NaN
-where the target is absent (``uadlib.sim.pursuit_sequences.PursuitSequence`` is one).
+where the target is absent (``uadlib.worlds.pursuit.PursuitSequence`` is one).
 """
 
 from __future__ import annotations

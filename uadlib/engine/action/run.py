@@ -1,9 +1,21 @@
-"""One ``uad-track-train`` run: both training stages with checkpoints, the reward record, export and evaluation."""
+"""A run of action-decision training (``uad-track-train``): both stages, checkpoints, rewards, export, evaluation.
+
+A run folder gets ``weights/last.pt`` (every epoch and every ``SAVE_EVERY`` updates), ``weights/best.pt``
+(the best supervised action accuracy, then the best mean reward of the REINFORCE stage),
+``results.csv`` (one row per epoch / update), ``rewards.csv`` and ``reward.png`` (the reward of every
+episode, Fig. 10) and, with ``export``, ``weights/best.onnx`` and, given evaluation sequences,
+``eval.json`` and ``eval.csv``. Checkpoints (:mod:`uadlib.engine.action.checkpoint`) are written
+atomically and resume exactly.
+
+:func:`train` is the whole run from a config file (or a run folder to resume), as the command runs it;
+:func:`train_actions` trains on sequences given in memory.
+"""
 
 from __future__ import annotations
 
 import json
 import math
+import os
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -12,27 +24,29 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from uadlib.core.files import atomic_write
-from uadlib.engine.action_training import (
+from uadlib.core.files import RunLock, atomic_write, increment_path
+from uadlib.engine.action.checkpoint import checkpoint_dict, net_from_checkpoint, read_action_checkpoint, restore_state
+from uadlib.engine.action.config import ActionTrainConfig, load_config, make_config
+from uadlib.engine.action.data import FramePool
+from uadlib.engine.action.loop import (
     REWARD_WINDOW,
     SAVE_EVERY,
     TrainState,
-    _optimizer,
-    _reinforce_update,
-    _supervised_epoch,
     build_net,
-    checkpoint_dict,
-    net_from_checkpoint,
-    read_action_checkpoint,
+    make_optimizer,
+    reinforce_update,
+    supervised_epoch,
 )
-from uadlib.engine.action_training_config import ActionTrainConfig
-from uadlib.engine.action_training_data import FramePool
 from uadlib.engine.results import ResultsCSV
 from uadlib.models.checkpoint import atomic_save
+
+Log = Callable[[str], None]
 
 
 @dataclass
 class ActionTrainResult:
+    """A finished run: its folder, checkpoints, ONNX file (None without export), evaluation tables, wall time."""
+
     run_dir: Path
     last: Path
     best: Path
@@ -79,35 +93,13 @@ def plot_rewards(rewards: Sequence[float], out: Path, window: int | None = None)
     return out
 
 
-def _restore(ckpt: dict, net, cfg: ActionTrainConfig) -> tuple[TrainState, torch.optim.Optimizer, np.random.Generator]:
-    ts = ckpt["train_state"]
-    net.load_state_dict(ckpt["model"])
-    state = TrainState(
-        ts["stage"], ts["epoch"], ts["episodes"], ts["row"], ts["best_fitness"], list(ts["rewards"]), list(ts["steps"])
-    )
-    if state.stage == "done":  # a longer run was asked for
-        state.stage = "sl" if state.epoch < cfg.epochs and not state.episodes else "rl"
-    if state.stage == "sl" and state.epoch >= cfg.epochs:
-        state.stage = "rl"
-    state.opt_stage = "sl" if state.stage == "sl" else "rl"
-    opt = _optimizer(cfg, net, state.opt_stage)
-    if ts["opt_stage"] == state.opt_stage:
-        opt.load_state_dict(ts["optimizer"])
-    elif state.opt_stage == "rl":
-        state.best_fitness = -math.inf  # as if the run had gone on: best.pt now follows the reward
-    rng = np.random.default_rng()
-    rng.bit_generator.state = ts["rng"]["numpy"]
-    torch.set_rng_state(ts["rng"]["torch"])
-    return state, opt, rng
-
-
 def train_actions(
     cfg: ActionTrainConfig,
     sequences: Sequence,
     run_dir: str | Path,
     eval_sequences: Sequence = (),
     resume: bool = False,
-    log: Callable[[str], None] = print,
+    log: Log = print,
 ) -> ActionTrainResult:
     """Train (or, with ``resume``, continue ``run_dir/weights/last.pt``), then export and evaluate."""
     run_dir = Path(run_dir)
@@ -119,10 +111,10 @@ def train_actions(
     torch.manual_seed(cfg.seed)
     net = build_net(cfg)
     if resume:
-        state, opt, rng = _restore(read_action_checkpoint(last), net, cfg)
+        state, opt, rng = restore_state(read_action_checkpoint(last), net, cfg)
         log(f"resuming {last}: stage {state.stage}, epoch {state.epoch}, episode {state.episodes}")
     else:
-        state, opt, rng = TrainState(), _optimizer(cfg, net, "sl"), np.random.default_rng(cfg.seed)
+        state, opt, rng = TrainState(), make_optimizer(cfg, net, "sl"), np.random.default_rng(cfg.seed)
     results = ResultsCSV(run_dir / "results.csv", keep_until=state.row if resume else None)
     if not resume and results.path.exists():
         results.path.unlink()
@@ -137,7 +129,7 @@ def train_actions(
         write_rewards(run_dir, state)
 
     while state.stage == "sl" and state.epoch < cfg.epochs:
-        m = _supervised_epoch(net, opt, pool, rng, cfg, state.epoch)
+        m = supervised_epoch(net, opt, pool, rng, cfg, state.epoch)
         state.epoch += 1
         state.row += 1
         results.append(
@@ -159,12 +151,12 @@ def train_actions(
         save(m["action_acc"])
     if state.stage == "sl" and state.episodes < cfg.episodes:
         state.stage, state.best_fitness, state.opt_stage = "rl", -math.inf, "rl"  # best.pt now follows the reward
-        opt = _optimizer(cfg, net, "rl")
+        opt = make_optimizer(cfg, net, "rl")
     per_update = cfg.rl_frames * cfg.rl_per_frame
     recent: list[float] = []
     updates = 0
     while state.stage == "rl" and state.episodes < cfg.episodes:
-        m = _reinforce_update(net, opt, pool, rng, cfg)
+        m = reinforce_update(net, opt, pool, rng, cfg)
         state.rewards += m["rewards"]
         state.steps += m["steps"]
         state.episodes += per_update
@@ -205,7 +197,7 @@ def train_actions(
 
 def export_best(best: Path) -> Path:
     """``weights/best.pt`` -> ``weights/best.onnx`` (verified against PyTorch)."""
-    from uadlib.engine.action_training_export import export_action_net
+    from uadlib.export.action import export_action_net
 
     ckpt = read_action_checkpoint(best)
     path, _ = export_action_net(net_from_checkpoint(ckpt), best.with_suffix(".onnx"), ckpt["alpha"], ckpt["context"])
@@ -227,10 +219,10 @@ def evaluate_onnx(onnx_path: Path, sequences: Sequence, run_dir: Path, config=No
     return table
 
 
-def load_training_sequences(cfg: ActionTrainConfig, log: Callable[[str], None] = print) -> tuple[list, list]:
+def load_training_sequences(cfg: ActionTrainConfig, log: Log = print) -> tuple[list, list]:
     """The training and evaluation sequences of ``cfg``: read from ``data`` / ``eval_data`` folders
-    (the layout of :func:`uadlib.sim.pursuit_sequences.write_sequences`), else rendered from their seeds."""
-    from uadlib.sim import pursuit_sequences as ps
+    (the layout of :func:`uadlib.worlds.pursuit.write_sequences`), else rendered from their seeds."""
+    from uadlib.worlds.pursuit import sequences as ps  # the data generator: training may read the worlds
 
     def load(folder: str | None, n: int, seed: int, what: str) -> list:
         if folder is not None:
@@ -250,3 +242,58 @@ def load_training_sequences(cfg: ActionTrainConfig, log: Callable[[str], None] =
     train = load(cfg.data, cfg.sequences, cfg.sequence_seed, "data")
     evals = load(cfg.eval_data, cfg.eval_sequences, cfg.eval_seed, "eval_data") if cfg.eval_sequences else []
     return train, evals
+
+
+def resume_paths(path: str | os.PathLike) -> tuple[Path, Path]:
+    """(run folder, checkpoint) of a run folder or of its ``weights/last.pt``."""
+    p = Path(path)
+    return (p, p / "weights" / "last.pt") if p.suffix != ".pt" else (p.parent.parent, p)
+
+
+def _set_threads(threads: int | None) -> None:
+    if threads:
+        torch.set_num_threads(threads)
+
+
+def train(
+    config: str | os.PathLike | None = None,
+    overrides: dict | None = None,
+    *,
+    resume: str | os.PathLike | None = None,
+    project: str | os.PathLike = "runs/track-train",
+    name: str = "exp",
+    exist_ok: bool = False,
+    threads: int | None = None,
+    log: Log = print,
+) -> ActionTrainResult:
+    """The whole training run of ``uad-track-train``.
+
+    ``config`` is a YAML file or a shipped recipe's name (None: the defaults), updated by
+    ``overrides``; the run goes to ``project/name`` (``exp2``, ``exp3`` ... when taken, unless
+    ``exist_ok``). With ``resume`` (a run folder or its ``weights/last.pt``) the run continues
+    there with its own configuration, updated by ``overrides`` (a longer run, for instance).
+    Sequences come from the configuration (:func:`load_training_sequences`). Bad settings or
+    files raise ValueError in one line; a run folder in use raises ``RunDirLocked``.
+    """
+    _set_threads(threads)
+    if resume:
+        run_dir, last = resume_paths(resume)
+        ckpt = read_action_checkpoint(last)  # first, so that a broken file is named as such
+        if last.parent.name != "weights":
+            raise ValueError(
+                f"{last}: not in a run's weights/ folder; --resume takes a run folder or its weights/last.pt"
+            )
+        cfg = make_config({**ckpt["cfg"], **(overrides or {})}, str(last))
+    else:
+        cfg = load_config(config, overrides)
+        run_dir = increment_path(Path(project) / name, exist_ok=exist_ok)
+    with RunLock(run_dir):
+        sequences, evals = load_training_sequences(cfg, log)
+        return train_actions(cfg, sequences, run_dir, evals if cfg.export else (), resume=bool(resume), log=log)
+
+
+def export_run(run: str | os.PathLike, threads: int | None = None) -> Path:
+    """A run folder (its ``weights/best.pt``) or a checkpoint -> the ONNX file written beside it."""
+    _set_threads(threads)
+    run = Path(run)
+    return export_best(run if run.suffix == ".pt" else run / "weights" / "best.pt")

@@ -1,8 +1,8 @@
-"""Training of the action-decision network (paper 001, Sec. 2.1): supervised pre-training, then REINFORCE.
+"""The two stages of action-decision training (paper 001, Sec. 2.1): supervised pre-training, then REINFORCE.
 
 Stage 1 (``epochs`` x ``batches``): Gaussian-jittered copies of ground-truth boxes, each labelled with
 the action of Eq. 2 (and ADNet's confidence label: target above IoU 0.7, background below 0.3);
-cross-entropy on both heads with an empty action history; SGD at ``lr / (1 + lr_decay * epoch)``.
+cross-entropy on both heads with an empty action history; ``lr / (1 + lr_decay * epoch)``.
 
 Stage 2 (``episodes``): per-frame tracking episodes sampled from the policy, starting at the previous
 frame's box (jittered), ending on stop, an oscillation or ``max_actions``; the reward of Eq. 1 on the
@@ -10,30 +10,23 @@ final box is the return of every step (the intermediate rewards are zero and not
 and Eq. 3's update is the gradient of ``-sum_t log pi(a_t | s_t) * r`` (averaged over a batch of
 episodes). Dropout is off while the policy acts; sampling from the softmax explores.
 
-A run folder gets ``weights/last.pt`` (every epoch and every ``SAVE_EVERY`` updates), ``weights/best.pt``
-(the best supervised action accuracy, then the best mean reward of the REINFORCE stage),
-``results.csv`` (one row per epoch / update), ``rewards.csv`` and ``reward.png`` (the reward of every
-episode, Fig. 10) and, with ``export``, ``weights/best.onnx``. Checkpoints are plain dicts
-(``torch.load(..., weights_only=True)``), written atomically, and resume exactly.
+:class:`TrainState` is what a run has done so far; :mod:`uadlib.engine.action.checkpoint` saves it and
+:mod:`uadlib.engine.action.run` drives the stages, the run folder and the export.
 """
 
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 import torch
 import torch.nn.functional as F
 
-from uadlib.engine.action_training_config import ActionTrainConfig
-from uadlib.engine.action_training_data import Jitter, run_episodes, supervised_batch
+from uadlib.engine.action.config import ActionTrainConfig
+from uadlib.engine.action.data import Jitter, run_episodes, supervised_batch
 from uadlib.models.action_net import ActionNet, ActionNetConfig
-from uadlib.track.actions import ACTIONS
 
-FORMAT = "uadlib-action-net-ckpt-1"
 SAVE_EVERY = 10  # REINFORCE updates between checkpoints
 REWARD_WINDOW = 10  # updates averaged for best.pt's fitness in stage 2
 
@@ -54,64 +47,14 @@ def build_net(cfg: ActionTrainConfig) -> ActionNet:
     return ActionNet(ActionNetConfig.from_dict(cfg.net))
 
 
-def _optimizer(cfg: ActionTrainConfig, net: ActionNet, stage: str) -> torch.optim.Optimizer:
+def make_optimizer(cfg: ActionTrainConfig, net: ActionNet, stage: str) -> torch.optim.Optimizer:
     lr = cfg.lr if stage == "sl" else cfg.rl_lr
     if cfg.optimizer == "adam":
         return torch.optim.Adam(net.parameters(), lr=lr, weight_decay=cfg.weight_decay)
     return torch.optim.SGD(net.parameters(), lr=lr, momentum=cfg.momentum, weight_decay=cfg.weight_decay)
 
 
-def _rng_state(rng: np.random.Generator) -> dict:
-    return {"numpy": rng.bit_generator.state, "torch": torch.get_rng_state()}
-
-
-def checkpoint_dict(net, cfg, state: TrainState, opt, rng, fitness: float) -> dict:
-    """Plain data only: loads with ``torch.load(path, weights_only=True)``."""
-    return {
-        "format": FORMAT,
-        "model": {k: v.detach().clone() for k, v in net.state_dict().items()},
-        "net": net.config.to_dict(),
-        "actions": list(ACTIONS),
-        "alpha": cfg.alpha,
-        "context": cfg.context,
-        "fitness": float(fitness),
-        "cfg": cfg.to_dict(),
-        "train_state": {
-            "stage": state.stage,
-            "epoch": state.epoch,
-            "episodes": state.episodes,
-            "row": state.row,
-            "best_fitness": state.best_fitness,
-            "rewards": list(state.rewards),
-            "steps": list(state.steps),
-            "opt_stage": state.opt_stage,
-            "optimizer": opt.state_dict(),
-            "rng": _rng_state(rng),
-        },
-    }
-
-
-def read_action_checkpoint(path: str | os.PathLike) -> dict:
-    """A checkpoint written by :func:`train_actions`; ValueError in one line when it is not one."""
-    path = Path(path)
-    if not path.is_file():
-        raise ValueError(f"{path}: no such checkpoint")
-    try:
-        ckpt = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as e:  # torch raises several types for corrupt or foreign files
-        raise ValueError(f"{path}: not a readable checkpoint ({type(e).__name__})") from None
-    if not isinstance(ckpt, dict) or ckpt.get("format") != FORMAT:
-        raise ValueError(f"{path}: not an action-network checkpoint written by uad-track-train")
-    return ckpt
-
-
-def net_from_checkpoint(ckpt: dict) -> ActionNet:
-    net = ActionNet(ActionNetConfig.from_dict(ckpt["net"]))
-    net.load_state_dict(ckpt["model"])
-    return net.eval()
-
-
-def _supervised_epoch(net, opt, pool, rng, cfg: ActionTrainConfig, epoch: int) -> dict:
+def supervised_epoch(net, opt, pool, rng, cfg: ActionTrainConfig, epoch: int) -> dict:
     for group in opt.param_groups:
         group["lr"] = cfg.lr / (1 + cfg.lr_decay * epoch)
     jitter = Jitter(cfg.jitter_xy, cfg.jitter_scale, cfg.jitter_aspect)
@@ -145,7 +88,7 @@ def _supervised_epoch(net, opt, pool, rng, cfg: ActionTrainConfig, epoch: int) -
     return {"loss": float(np.mean(losses)), "action_acc": correct / n, "conf_acc": conf_ok / max(conf_n, 1)}
 
 
-def _reinforce_update(net, opt, pool, rng, cfg: ActionTrainConfig) -> dict:
+def reinforce_update(net, opt, pool, rng, cfg: ActionTrainConfig) -> dict:
     jitter = Jitter(cfg.rl_jitter_xy, cfg.rl_jitter_scale, cfg.rl_jitter_aspect)
     net.eval()  # no dropout while acting: the policy's own sampling explores
     logp, r, steps = run_episodes(

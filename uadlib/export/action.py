@@ -20,14 +20,14 @@ import torch
 from uadlib.core.files import atomic_write
 from uadlib.models.action_net import ActionNet, ActionNetProbabilities
 from uadlib.track.actions import ACTIONS
-
-FORMAT = "uadlib-action-net-1"
+from uadlib.track.adnet import ACTION_NET_FORMAT  # the reader's tag: one definition, beside the reader
 
 
 def action_net_metadata(net: ActionNet, alpha: float, context: float, **extra) -> dict:
+    """The metadata the tracker reads (:class:`uadlib.track.adnet.ActionNetSession`), plus ``extra``."""
     cfg = net.config
     return {
-        "format": FORMAT,
+        "format": ACTION_NET_FORMAT,
         "task": "action-decision",
         "patch_size": int(cfg.patch_size),
         "context": float(context),

@@ -1,0 +1,221 @@
+"""A tracking run (what ``uad-track`` does): frames in, a tracker and the visual servo per frame, a run folder out.
+
+:func:`track_video` opens a video, an image, a folder of images or a glob pattern, builds the
+tracker that :class:`TrackOptions` asks for (``sap``: the search-area-proposal tracker, ``full``: the
+same detector on whole frames, ``adnet``: the action-decision tracker on an exported network),
+runs every frame's box through the visual servo (Eqs. 4-7) and writes the run folder of
+:mod:`uadlib.track.record`: ``tracks.csv``, ``track.mp4`` (or ``frames/*.jpg``) and ``summary.json``.
+A notebook calls it as the command does::
+
+    from uadlib.track.run import TrackOptions, track_video
+
+    run = track_video("flight.mp4", TrackOptions(model="det.onnx"), project="runs/track")
+    run.summary["lost"], run.save_dir
+
+Deployment side: numpy, OpenCV and onnxruntime only.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from uadlib.core.files import increment_path
+from uadlib.track.state import Tracker
+
+METHODS = ("sap", "full", "adnet")
+
+Box = tuple[float, float, float, float]
+
+
+class TrackerUnavailable(RuntimeError):
+    """A part of uadlib the chosen method needs is not installed (the message says which)."""
+
+
+@dataclass(frozen=True)
+class TrackOptions:
+    """What a tracking run uses.
+
+    Attributes:
+        model: ONNX detector (``sap``, ``full``) or exported action network (``adnet``).
+        method: ``"sap"``, ``"full"`` or ``"adnet"``.
+        detector: ``adnet`` only: ONNX detector that finds the target in the first frame.
+        init_box: the target in the first frame, x1 y1 x2 y2 pixels (``adnet`` needs it or ``detector``).
+        reference_size: the servo's reference size sqrt(w h) px (None: the first box's).
+        conf: detection confidence threshold.
+        iou: NMS IoU threshold.
+        threads: onnxruntime intra-op threads of the detector (None: onnxruntime's choice).
+        margin: ``sap``: crop side / box side.
+        min_crop: ``sap``: smallest crop side, px.
+        lost_after: ``sap``: misses before the track is lost.
+        video: write the annotated frames as ``track.mp4`` (False: ``frames/*.jpg``).
+        draw: write annotated frames at all.
+    """
+
+    model: str | os.PathLike
+    method: str = "sap"
+    detector: str | os.PathLike | None = None
+    init_box: Box | None = None
+    reference_size: float | None = None
+    conf: float = 0.25
+    iou: float = 0.7
+    threads: int | None = None
+    margin: float = 4.0
+    min_crop: float = 160.0
+    lost_after: int = 5
+    video: bool = True
+    draw: bool = True
+
+    def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise ValueError(f"TrackOptions: method must be one of {', '.join(METHODS)}, got {self.method!r}")
+        if self.detector and self.method != "adnet":
+            raise ValueError("TrackOptions: detector applies to method adnet only (sap and full use model)")
+        if self.method == "adnet" and not (self.detector or self.init_box):
+            raise ValueError("TrackOptions: method adnet needs init_box or detector for the first box")
+
+
+@dataclass(frozen=True)
+class TrackRun:
+    """The outcome of :func:`track_video`: the run folder, its summary (as in ``summary.json``) and
+    whether this run created the folder (so a caller may remove it when no frame could be used)."""
+
+    save_dir: Path
+    summary: dict[str, Any]
+    created: bool
+
+
+def _detector(path, options: TrackOptions):
+    from uadlib.runtime import Detector
+
+    return Detector(path, conf=options.conf, iou=options.iou, threads=options.threads)
+
+
+def _first_box(detector) -> Callable[[np.ndarray], tuple[np.ndarray | None, float]]:
+    """The action tracker's start: the detector's most confident box in a frame (None when it finds none)."""
+
+    def initial(frame: np.ndarray) -> tuple[np.ndarray | None, float]:
+        result = detector(frame)
+        if not len(result):
+            return None, 0.0
+        best = int(result.conf.argmax())
+        return result.xyxy[best], float(result.conf[best])
+
+    return initial
+
+
+def open_tracker(options: TrackOptions) -> Tracker:
+    """The tracker ``options`` asks for; a missing or unloadable model raises ``RuntimeInputError`` (or
+    ValueError for an action network), a missing part of uadlib :class:`TrackerUnavailable`."""
+    from uadlib.track.sap import FullFrameTracker, SearchAreaConfig, SearchAreaTracker
+
+    if options.method == "adnet":
+        try:
+            from uadlib.track.adnet import ActionTracker
+        except ImportError as e:
+            raise TrackerUnavailable(f"the action-decision tracker is not available ({e})") from None
+        initial = _first_box(_detector(options.detector, options)) if options.detector else None
+        return ActionTracker(options.model, detector=initial)
+    config = SearchAreaConfig(
+        conf=options.conf, margin=options.margin, min_crop=options.min_crop, lost_after=options.lost_after
+    )
+    config = dataclasses.replace(config, redetect_conf=max(config.redetect_conf, options.conf))
+    cls = SearchAreaTracker if options.method == "sap" else FullFrameTracker
+    return cls(_detector(options.model, options), config)
+
+
+def _warn_stderr(message: str) -> None:
+    from tqdm import tqdm
+
+    tqdm.write(f"warning: {message}", file=sys.stderr)  # through tqdm: a progress bar stays intact
+
+
+def _frame_name(frame) -> str:
+    return frame.path.stem if frame.index is None else f"{frame.path.stem}_{frame.index:06d}"
+
+
+def track_frames(
+    files: Sequence[Path],
+    tracker: Tracker,
+    options: TrackOptions,
+    save_dir: str | os.PathLike,
+    progress: str | None = None,
+    warn: Callable[[str], None] | None = None,
+) -> dict[str, Any]:
+    """Track the frames of ``files`` (from :func:`uadlib.runtime.sources.resolve_source`) into ``save_dir``.
+
+    Unreadable frames are skipped, each named through ``warn`` (default: a warning line on stderr);
+    ``progress`` labels a progress bar on stderr (None: no bar). Returns the run's summary.
+    """
+    from tqdm import tqdm
+
+    from uadlib.runtime.sources import count_frames, iter_frames
+    from uadlib.track.draw import draw_track
+    from uadlib.track.record import TrackRecorder
+    from uadlib.track.servo import ServoConfig, VisualServo
+
+    warn = warn or _warn_stderr
+    tracker.reset(options.init_box)
+    servo = VisualServo(ServoConfig(), options.reference_size)
+    if options.init_box and options.reference_size is None:
+        servo.reset(options.init_box)
+    recorder = TrackRecorder(Path(save_dir), draw=options.draw, video=options.video)
+    frames = iter_frames(files)
+    bar = tqdm(
+        frames, total=count_frames(files), desc=progress, unit="frame", disable=progress is None, file=sys.stderr
+    )
+    try:
+        for frame in bar:
+            name = _frame_name(frame)
+            if frame.image is None:
+                recorder.skip(name, frame.problem)
+                where = frame.path.name if frame.index is None else f"{frame.path.name} frame {frame.index}"
+                warn(f"skipped {where}: {frame.problem}")
+                continue
+            if frame.fps and recorder.frames == 0:
+                recorder.fps = frame.fps
+                servo.config = dataclasses.replace(servo.config, dt=1.0 / frame.fps)
+            t0 = time.perf_counter()
+            state = tracker.update(frame.image)
+            command = servo(None if state.lost else state.xyxy, (frame.image.shape[1], frame.image.shape[0]))
+            ms = (time.perf_counter() - t0) * 1e3
+            image = draw_track(frame.image, tracker, state, command) if options.draw else None
+            recorder.write(name, str(frame.path), frame.index, state, command, ms, image)
+    finally:
+        summary = recorder.close(method=options.method, model=str(options.model), reference_size=servo.reference_size)
+    return summary
+
+
+def track_video(
+    source: str | os.PathLike,
+    options: TrackOptions,
+    project: str | os.PathLike = "runs/track",
+    name: str = "exp",
+    exist_ok: bool = False,
+    progress: str | None = None,
+    warn: Callable[[str], None] | None = None,
+) -> TrackRun:
+    """Track ``source`` (a video, an image, a folder of images or a glob pattern) into ``project/name``
+    (``exp2``, ``exp3`` ... when taken, unless ``exist_ok``).
+
+    A bad source fails before the model loads, and a bad model before the run folder is made:
+    ``RuntimeInputError`` or ``FileNotFoundError`` (one-line messages), :class:`TrackerUnavailable`.
+    ``progress`` and ``warn`` are as for :func:`track_frames`.
+    """
+    from uadlib.runtime.sources import resolve_source
+
+    files = resolve_source(os.fspath(source))
+    tracker = open_tracker(options)
+    path = Path(project) / name
+    reused = bool(exist_ok) and path.is_dir()
+    save_dir = increment_path(path, exist_ok=exist_ok)
+    summary = track_frames(files, tracker, options, save_dir, progress, warn)
+    return TrackRun(save_dir, summary, not reused)
