@@ -18,7 +18,7 @@ import time
 import traceback
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any, cast
+from typing import Any
 
 import torch
 
@@ -26,7 +26,6 @@ from uadlib.ablate.plan import Settings, arm_config, differences, fingerprint
 from uadlib.ablate.recipe import Recipe, RecipeError
 from uadlib.ablate.stats import plateau_reached
 from uadlib.core.files import RunDirLocked, RunLock, write_json
-from uadlib.engine.distributed import broadcast
 from uadlib.engine.trainer import Trainer
 
 EpochCallback = Callable[[str, int, int, int, float], None]  # arm, seed, epochs done, epochs, seconds
@@ -37,23 +36,20 @@ class ArmChanged(RecipeError):
     """An arm's existing results were made with another configuration than the recipe's now."""
 
 
-class _ReportingTrainer(Trainer):
-    """The trainer, telling the ablation runner after every epoch (which arm, which epoch, how long), and
-    stopping a seed once its validation curve has reached the recipe's plateau."""
+def _epoch_callbacks(
+    run: Path, plateau: dict[str, Any] | None, report: Callable[[int, int, float], None] | None
+) -> dict[str, Callable[..., None]]:
+    """The trainer callback of an arm-seed: progress to the runner, and the plateau stop."""
 
-    on_epoch: Callable[[int, int, float], None] | None = None
-    plateau: dict[str, Any] | None = None
+    def on_epoch_end(trainer: Trainer, info: dict[str, Any]) -> None:
+        if report is not None:
+            report(int(info["epoch"]), int(info["epochs"]), float(info["seconds"]))
+        # after the epoch's checkpoint; recorded before the run ends, so a resume after a kill here stops too
+        if plateau is not None and plateau_epoch(run, plateau) is not None:
+            write_json(run / PLATEAU_FILE, {"epoch": int(info["epoch"]), **plateau})
+            trainer.stop = True
 
-    def _end_epoch(self, epoch: int, losses: list[float], t0: float, train_s: float) -> bool:
-        stop = super()._end_epoch(epoch, losses, t0, train_s)
-        if self.on_epoch is not None and self.main:
-            self.on_epoch(epoch + 1, int(self.cfg["epochs"]), time.perf_counter() - t0)
-        if self.plateau is not None and not stop:
-            flat = self.main and plateau_epoch(self._run_dir, self.plateau) is not None
-            stop = broadcast(self._ctx, flat)
-            if stop and self.main:  # recorded before the run ends, so a resume after a kill here stops too
-                write_json(self._run_dir / PLATEAU_FILE, {"epoch": epoch + 1, **self.plateau})
-        return stop
+    return {"on_epoch_end": on_epoch_end}
 
 
 PLATEAU_FILE = "plateau.json"
@@ -227,17 +223,15 @@ def _train_seed(
     seed: int,
 ) -> None:
     """Train one seed from scratch, or continue it from its last.pt."""
+    report = None if on_epoch is None else (lambda done_, total, sec: on_epoch(name, seed, done_, total, sec))
+    callbacks = _epoch_callbacks(run, plateau, report)
     if (run / "weights" / "last.pt").is_file():
-        resumed = _ReportingTrainer.resume(run, {**runtime, "verbose": False, "progress": False})
-        trainer = cast(_ReportingTrainer, resumed)
+        trainer = Trainer.resume(run, {**runtime, "verbose": False, "progress": False}, callbacks=callbacks)
     else:
         if _rank() == 0:
             write_json(run / "ablate.json", {"fingerprint": digest, "config": recorded})
         where = {"project": str(folder), "name": run.name, "exist_ok": True}
-        trainer = _ReportingTrainer({**cfg, **where, **runtime})
-    trainer.plateau = plateau
-    if on_epoch is not None:
-        trainer.on_epoch = lambda done_, total, s: on_epoch(name, seed, done_, total, s)
+        trainer = Trainer({**cfg, **where, **runtime}, callbacks=callbacks)
     trainer.fit()
 
 

@@ -4,7 +4,9 @@ A checkpoint is the plain dict of :func:`uadlib.models.checkpoint.checkpoint_dic
 ``model`` (the EMA weights: what inference and validation use), ``names`` — plus ``epoch``,
 ``best_fitness``, ``metrics`` (the epoch's scalar metrics), ``train_args`` (the resolved config),
 ``dataset`` (the training data as evaluated: ``yaml``, ``data``, ``single_cls``, ``nc``, ``names``;
-see :func:`uadlib.engine.data_setup.dataset_record`; ``uad-val`` defaults to it) and
+see :func:`uadlib.engine.data_setup.dataset_record`; ``uad-val`` defaults to it), ``provenance``
+(:func:`run_provenance`: uadlib and torch versions, the git commit, the dataset by shipped name or by
+path relative to the run folder; checkpoints written before it have none, and read the same) and
 ``train_state`` with everything an exact resume needs:
 
 - ``model``: the raw (non-averaged) weights and buffers;
@@ -29,7 +31,8 @@ from pathlib import Path
 from typing import Any
 
 from uadlib.core.files import atomic_write
-from uadlib.models.checkpoint import read_checkpoint
+from uadlib.core.provenance import portable, provenance
+from uadlib.models.checkpoint import atomic_save, read_checkpoint
 
 # validator keys -> results.csv column names (after "metrics/")
 SCALAR_METRICS = {
@@ -117,3 +120,65 @@ def resumable_alternative(bad: str | os.PathLike) -> tuple[Path, int] | None:
         return None
     epoch, path = max(found, key=lambda t: (t[0], t[1].name == "last.pt", t[1].name == "best.pt"))
     return path, epoch
+
+
+_RUN_PROVENANCE: dict[tuple[str, str], dict[str, Any]] = {}
+
+
+def run_provenance(run_dir: str | os.PathLike, dataset: str | os.PathLike | None) -> dict[str, Any]:
+    """The ``provenance`` record of a run's checkpoints (:func:`uadlib.core.provenance.provenance`).
+
+    Taken once per run folder and process, at the run's first checkpoint: the git commit is the one the
+    run started from even when the repository moves on while it trains (a resumed run records its own).
+    """
+    key = (str(Path(run_dir).resolve()), os.fspath(dataset) if dataset is not None else "")
+    if key not in _RUN_PROVENANCE:
+        _RUN_PROVENANCE[key] = provenance(dataset, run_dir)
+    return dict(_RUN_PROVENANCE[key])
+
+
+# the string entries of a checkpoint that may name files of the training machine
+_PATH_KEYS = ("train_args", "dataset", "provenance")
+
+
+def portable_checkpoint(
+    ckpt: Mapping[str, Any], run_dir: str | os.PathLike | None = None, extra: Mapping[str, Any] | None = None
+) -> dict[str, Any]:
+    """A checkpoint dict ready to ship: the absolute paths of its ``train_args``, ``dataset`` and
+    ``provenance`` rewritten (a shipped dataset YAML by its name, another path relative to ``run_dir``),
+    ``provenance`` added when it has none (``extra`` entries added to it). The tensors are the same
+    objects, not copies; ``train_state`` (which a resume needs with its real paths) is dropped."""
+    out = {k: v for k, v in ckpt.items() if k != "train_state"}
+    for key in _PATH_KEYS:
+        if key in out:
+            out[key] = portable(out[key], run_dir)
+    if "provenance" not in out:
+        dataset = out.get("dataset")
+        record: Mapping[str, Any] = dataset if isinstance(dataset, Mapping) else {}
+        out["provenance"] = portable(provenance(record.get("yaml") or record.get("data"), run_dir), run_dir)
+    if extra:
+        out["provenance"] = {**out["provenance"], **extra}
+    return out
+
+
+def ship_checkpoint(
+    src: str | os.PathLike,
+    dst: str | os.PathLike,
+    half: bool = True,
+    run_dir: str | os.PathLike | None = None,
+    note: str | None = None,
+) -> Path:
+    """Write the release form of a checkpoint (what ``weights/`` holds): :func:`portable_checkpoint` of
+    ``src``, float tensors in fp16 when ``half``, written atomically (``dst`` may be ``src``).
+
+    ``run_dir`` defaults to the trainer's run folder of ``src`` (``RUN/weights/best.pt`` -> ``RUN``, where
+    ``RUN/args.yaml`` exists); without one, absolute paths become bare file names. ``note`` is stored as
+    ``provenance["note"]``.
+    """
+    src = Path(src)
+    if run_dir is None and src.parent.name == "weights" and (src.parent.parent / "args.yaml").is_file():
+        run_dir = src.parent.parent
+    ckpt = portable_checkpoint(read_checkpoint(src), run_dir, {"note": note} if note else None)
+    if half:
+        ckpt["model"] = {k: v.half() if v.is_floating_point() else v for k, v in ckpt["model"].items()}
+    return atomic_save(ckpt, dst)

@@ -82,7 +82,24 @@ def _balance(v: Any) -> str | None:
     return None if ok else f"expected null or a list of numbers, got {v!r}"
 
 
+def _loggers(v: Any) -> str | None:
+    names = v.split(",") if isinstance(v, str) else v  # loggers=tensorboard,mlflow on the command line
+    if not isinstance(names, (list, tuple)) or not all(isinstance(n, str) for n in names):
+        return f"expected a list of logger names {LOGGERS}, got {v!r}"
+    for name in (n.strip() for n in names):
+        if name not in LOGGERS:
+            close = difflib.get_close_matches(name, LOGGERS, n=1)
+            return f"unknown logger {name!r} (known: {', '.join(LOGGERS)})" + (
+                f"; did you mean {close[0]!r}?" if close else ""
+            )
+    return None
+
+
 OPTIMIZERS = ("SGD", "AdamW", "Adam")
+LOGGERS = ("csv", "tensorboard", "mlflow")
+# the packages a logger imports, and the extra that installs them; the local MLflow store is SQLite
+LOGGER_PACKAGES = {"tensorboard": ("tensorboard",), "mlflow": ("mlflow",)}
+SQLITE_PACKAGES = ("sqlalchemy", "alembic")
 AUG_HELP = {
     "hsv_h": "hue shift, fraction of the hue circle (+-)",
     "hsv_s": "saturation gain range (1 +- hsv_s)",
@@ -173,6 +190,11 @@ GROUPS: dict[str, list[tuple[str, Any, Callable[[Any], str | None], str]]] = {
         ("verbose", True, _bool, "print the run summary and per-epoch lines (rank 0)"),
         ("log_interval", 10, _num(1, integer=True), "batches between progress-bar loss updates (one host sync each)"),
     ],
+    "experiment tracking": [
+        ("loggers", ["csv"], _loggers, "csv (results.csv, always written), tensorboard, mlflow (rank 0)"),
+        ("mlflow_uri", None, _str(optional=True), "MLflow tracking URI (null: MLFLOW_TRACKING_URI, else RUN/mlflow)"),
+        ("mlflow_weights", False, _bool, "also log weights/best.pt as an MLflow artifact"),
+    ],
 }
 
 DEFAULTS: dict[str, Any] = {k: v for rows in GROUPS.values() for k, v, _, _ in rows}
@@ -194,9 +216,21 @@ INT_KEYS = (
     "log_interval",
 )
 # string keys whose values YAML may read as numbers (device=0, name=2) are taken as strings
-STR_KEYS = ("model", "weights", "data", "iou_type", "optimizer", "project", "name", "device")
+STR_KEYS = ("model", "weights", "data", "iou_type", "optimizer", "project", "name", "device", "mlflow_uri")
 # keys a resumed run may change: they do not affect the numbers it computes
-RESUME_OVERRIDABLE = ("device", "workers", "threads", "progress", "verbose", "plots", "log_interval", "save_period")
+RESUME_OVERRIDABLE = (
+    "device",
+    "workers",
+    "threads",
+    "progress",
+    "verbose",
+    "plots",
+    "log_interval",
+    "save_period",
+    "loggers",
+    "mlflow_uri",
+    "mlflow_weights",
+)
 
 
 def suggest(key: str, known: Iterable[str]) -> str:
@@ -316,7 +350,32 @@ def resolve_config(
     for key in INT_KEYS:
         if out[key] is not None:
             out[key] = int(out[key])
+    out["loggers"] = _logger_list(out["loggers"])
+    check_logger_packages(out)
     return out
+
+
+def _logger_list(value: str | Iterable[str]) -> list[str]:
+    """``tensorboard,mlflow`` (a command-line value) or a list -> a list of names, each once, in order."""
+    names = value.split(",") if isinstance(value, str) else list(value)
+    return list(dict.fromkeys(n.strip() for n in names if n.strip()))
+
+
+def check_logger_packages(cfg: Mapping[str, Any]) -> None:
+    """Raise :class:`TrainConfigError` (one line, naming the extra) when a logger's package is missing."""
+    from importlib.util import find_spec
+
+    for name in cfg["loggers"]:
+        needed: tuple[str, ...] = LOGGER_PACKAGES.get(name, ())
+        uri = cfg.get("mlflow_uri") or os.environ.get("MLFLOW_TRACKING_URI")
+        if name == "mlflow" and (not uri or str(uri).startswith("sqlite")):
+            needed += SQLITE_PACKAGES
+        missing = [p for p in needed if find_spec(p) is None]
+        if missing:
+            raise TrainConfigError(
+                f"key 'loggers': {name} needs the package{'s' if len(missing) > 1 else ''} {', '.join(missing)}: "
+                f'pip install "uadlib[{name}]"'
+            )
 
 
 def dump_config(cfg: Mapping[str, Any]) -> str:

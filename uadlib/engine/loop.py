@@ -74,6 +74,8 @@ class LoopParts:
         ema, scaler: the weight average and the AMP grad scaler, when used.
         sampler: ``set_epoch(epoch)`` is called on it before each epoch, when given.
         dataset: ``close_mosaic()`` is called on it for the last ``close_mosaic`` epochs, when given.
+        batch_end: ``batch_end(epoch, batch, loss_items)`` after every batch, when given (the trainer's
+            ``on_batch_end`` callbacks); ``loss_items`` stays on the device, so the loop adds no host sync.
     """
 
     model: nn.Module
@@ -89,6 +91,7 @@ class LoopParts:
     scaler: torch.amp.GradScaler | None = None
     sampler: Any = None
     dataset: Any = None
+    batch_end: Callable[[int, int, torch.Tensor], None] | None = None
 
 
 class EpochLoop:
@@ -147,6 +150,8 @@ class EpochLoop:
                 self._step(window_bad, epoch, i)
                 window_bad = torch.zeros_like(window_bad)
                 pending = 0
+            if p.batch_end is not None:
+                p.batch_end(epoch, i, items)
             if bar is not None and ((i + 1) % s.log_interval == 0 or i == nb - 1):
                 means = (total / n_good.clamp(min=1)).tolist()
                 shown = {n.removesuffix("_loss"): f"{v:.3f}" for n, v in zip(p.loss_names, means)}

@@ -11,7 +11,7 @@ import gc
 import shutil
 import time
 import warnings
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any, cast
 
@@ -21,8 +21,8 @@ from torch import nn
 
 from uadlib.core.files import RunDirLocked, RunLock, increment_path, remove_orphan_temps, set_aside
 from uadlib.core.letterbox import round_to_stride
-from uadlib.core.resources import shipped_names, shipped_path
 from uadlib.engine import checkpoints as ck
+from uadlib.engine.callbacks import Callback, CallbackError, Callbacks, epoch_info
 from uadlib.engine.config import RESUME_OVERRIDABLE, TrainConfigError, dump_config, resolve_config
 from uadlib.engine.criterion import build_criterion
 from uadlib.engine.data_setup import (
@@ -36,13 +36,15 @@ from uadlib.engine.data_setup import (
 from uadlib.engine.distributed import DistContext, barrier, broadcast, cleanup, setup_distributed
 from uadlib.engine.ema import ModelEMA, unwrap
 from uadlib.engine.guard import NonFiniteGuard, NonFiniteLossError
+from uadlib.engine.loggers import build_loggers
 from uadlib.engine.loop import EpochLoop, LoopParts, LoopSettings
 from uadlib.engine.optim import build_optimizer, lr_factor
+from uadlib.engine.pretrained import load_pretrained
 from uadlib.engine.results import ResultsCSV, plot_results
 from uadlib.engine.state import all_finite, deterministic_mode, rng_state, seed_everything, set_rng_state
 from uadlib.engine.validator import validate
 from uadlib.models import DetectionModel, build_model, load_model
-from uadlib.models.checkpoint import atomic_save, checkpoint_dict, read_state_dict
+from uadlib.models.checkpoint import atomic_save, checkpoint_dict
 
 
 class Trainer:
@@ -52,6 +54,10 @@ class Trainer:
     interrupted run from its ``weights/last.pt`` exactly where it stopped. ``setup()`` builds
     everything without training (called by ``fit``); the built parts are attributes
     (``model``, ``ema``, ``optimizer``, ``criterion``, ``train_loader``, ``val_loader``, ``run_dir`` ...).
+
+    ``callbacks`` (``{event: fn or [fn, ...]}``) and :meth:`add_callback` hook functions into the run
+    (:mod:`uadlib.engine.callbacks`); a callback sets ``trainer.stop = True`` to end the run after the
+    current epoch.
     """
 
     def __init__(
@@ -59,10 +65,15 @@ class Trainer:
         cfg: Mapping[str, Any] | str | Path | None = None,
         overrides=None,
         *,
+        callbacks: Mapping[str, Callback | Iterable[Callback]] | None = None,
         _resume: tuple[dict, Path] | None = None,
     ):
         self.cfg = resolve_config(cfg, overrides)
         self._resume = _resume
+        self.callbacks = Callbacks(callbacks)
+        for logger in build_loggers(self.cfg["loggers"]):  # first: they log an epoch before a user callback fails
+            self.callbacks.add_object(logger, first=True)
+        self.stop = False  # set by a callback: the run ends after the current epoch
         self.ctx: DistContext | None = None  # set by setup()
         self.start_epoch, self.best_fitness, self.best_epoch = 0, float("-inf"), -1
         self.run_dir: Path | None = None  # set by setup()
@@ -85,8 +96,26 @@ class Trainer:
             raise RuntimeError("Trainer: call setup() (or fit()) first: the run directory is not made yet")
         return self.run_dir
 
+    def add_callback(self, event: str, fn: Callback) -> None:
+        """Call ``fn(trainer, *args)`` at ``event`` (see :data:`uadlib.engine.callbacks.EVENTS`); rank 0 only."""
+        self.callbacks.add(event, fn)
+
+    def _emit(self, event: str, *args: Any) -> None:
+        """Run the callbacks of ``event`` (rank 0); a failure says what the run directory still holds."""
+        if not self.main:
+            return
+        try:
+            self.callbacks.run(event, self, *args)
+        except CallbackError as e:
+            raise CallbackError(f"{e}; {self._checkpoint_note()}") from e.__cause__
+
     @classmethod
-    def resume(cls, run: str | Path, overrides: Mapping[str, Any] | None = None) -> Trainer:
+    def resume(
+        cls,
+        run: str | Path,
+        overrides: Mapping[str, Any] | None = None,
+        callbacks: Mapping[str, Callback | Iterable[Callback]] | None = None,
+    ) -> Trainer:
         """Continue the run in ``run`` (a run directory or its last.pt); only run-time keys may change."""
         try:
             ckpt, run_dir = ck.read_resume(run)
@@ -99,7 +128,7 @@ class Trainer:
                 f"a resumed run keeps its config; only {RESUME_OVERRIDABLE} may be overridden, not {bad}"
             )
         cfg.update(overrides or {})
-        return cls(cfg, _resume=(ckpt, run_dir))
+        return cls(cfg, callbacks=callbacks, _resume=(ckpt, run_dir))
 
     @property
     def finished(self) -> bool:
@@ -295,9 +324,11 @@ class Trainer:
                 self._created = None  # the run started: its directory is kept whatever happens now
                 self._restore_rng()
                 self._log_start()
+                self._emit("on_train_start")
                 loop = self.epoch_loop()
                 for epoch in range(self.start_epoch, self.cfg["epochs"]):
                     t0 = time.perf_counter()
+                    self._emit("on_epoch_start", epoch)
                     try:
                         losses = loop.run(epoch)
                     except NonFiniteLossError as e:
@@ -305,6 +336,11 @@ class Trainer:
                     if self._end_epoch(epoch, losses, t0, time.perf_counter() - t0):
                         break
                 self._finish()
+                self._emit("on_fit_end", self._run_dir)
+            except BaseException as e:
+                if self._built and self.main:  # the run had started: loggers close, user handlers see why
+                    self.callbacks.run_on_exception(self, e)
+                raise
             finally:
                 self._release()
                 if self.ctx is not None:
@@ -344,8 +380,12 @@ class Trainer:
             scaler=self.scaler,
             sampler=self.sampler,
             dataset=self.train_set,
+            batch_end=self._batch_end if self.main and self.callbacks.has("on_batch_end") else None,
         )
         return EpochLoop(parts, LoopSettings.from_config(self.cfg))
+
+    def _batch_end(self, epoch: int, batch: int, loss_items: torch.Tensor) -> None:
+        self._emit("on_batch_end", epoch, batch, loss_items)
 
     def _restore_rng(self) -> None:
         if self._resume is None:
@@ -355,9 +395,9 @@ class Trainer:
         set_rng_state(states[ctx.rank] if len(states) == ctx.world_size else states[0])
 
     def _end_epoch(self, epoch: int, losses: list[float], t0: float, train_s: float) -> bool:
-        """Validate, log, checkpoint (rank 0); returns True when early stopping ends the run."""
+        """Validate, log, checkpoint, callbacks (rank 0); True when early stopping or a callback ends the run."""
         metrics: dict = {}
-        improved = False
+        improved, row, fitness = False, {}, 0.0
         if self.main:
             metrics = self._validate()
             seconds = time.perf_counter() - t0
@@ -379,15 +419,37 @@ class Trainer:
             self.csv.append(row)
             self._print_epoch(epoch, losses, metrics, seconds)
         state = self._train_state(epoch)  # collective on every rank (gathers the RNG states)
+        failure: CallbackError | None = None
         if state is not None:  # rank 0
-            self._save(epoch, metrics, improved, state)
+            last = self._save(epoch, metrics, improved, state)
+            try:
+                if last is not None:
+                    self._emit("on_checkpoint", last, epoch + 1)
+                info = epoch_info(
+                    row,
+                    epochs=self.cfg["epochs"],
+                    loss_names=self.loss_names,
+                    seconds=time.perf_counter() - t0,
+                    fitness=fitness,
+                    best_epoch=self.best_epoch,
+                    improved=improved,
+                )
+                self._emit("on_epoch_end", info)
+            except CallbackError as e:  # every rank stops: the others learn it with the stop decision
+                failure = e
         patience = self.cfg["patience"]
-        stop = bool(self.main and patience and epoch - self.best_epoch >= patience)
-        stop = broadcast(self._ctx, stop)
-        if stop and self.main and self.cfg["verbose"]:
+        early = bool(self.main and patience and epoch - self.best_epoch >= patience)
+        early, stop, failed = broadcast(self._ctx, (early, bool(self.main and self.stop), failure and str(failure)))
+        if failure is not None:
+            raise failure
+        if failed:
+            raise CallbackError(failed)
+        if early and self.main and self.cfg["verbose"]:
             print(f"early stopping: no better fitness for {patience} epochs (best at epoch {self.best_epoch + 1})")
+        elif stop and self.main and self.cfg["verbose"]:
+            print(f"stopped by a callback after epoch {epoch + 1}")
         barrier(self._ctx)
-        return stop
+        return early or stop
 
     def _validate(self) -> dict:
         if self.val_loader is None:
@@ -428,7 +490,8 @@ class Trainer:
             "world_size": ctx.world_size,
         }
 
-    def _save(self, epoch: int, metrics: dict, improved: bool, state: dict) -> None:
+    def _save(self, epoch: int, metrics: dict, improved: bool, state: dict) -> Path | None:
+        """Write last.pt (best.pt, epochN.pt); returns last.pt, None when the weights were not finite."""
         # the average is a deep copy of self.model, so a DetectionModel too
         final = cast(DetectionModel, self.ema.module) if self.ema is not None else self.model
         if not (all_finite(final.state_dict()) and all_finite(state["model"])):
@@ -440,7 +503,7 @@ class Trainer:
             warnings.warn(
                 f"epoch {epoch + 1}: the weights are not finite; not saving them ({kept})", RuntimeWarning, stacklevel=2
             )
-            return
+            return None
         final.names = list(self.data["names"])
         ckpt = checkpoint_dict(
             final,
@@ -449,6 +512,7 @@ class Trainer:
             metrics=ck.scalar_metrics(metrics),
             train_args=dict(self.cfg),
             dataset=dataset_record(self.data, self.cfg["data"]),
+            provenance=ck.run_provenance(self._run_dir, self.data["yaml_file"]),
             train_state=state,
         )
         last = atomic_save(ckpt, self.wdir / "last.pt")
@@ -457,6 +521,7 @@ class Trainer:
         period = self.cfg["save_period"]
         if period and (epoch + 1) % period == 0:
             ck.atomic_copy(last, self.wdir / f"epoch{epoch + 1}.pt")
+        return last
 
     # ------------------------------------------------------------------ reporting
     def _log_start(self) -> None:
@@ -507,41 +572,22 @@ class Trainer:
             )
 
 
-def load_pretrained(model: nn.Module, path: str | Path, verbose: bool = True) -> int:
-    """Load the tensors of a checkpoint or state dict whose names and shapes match ``model``; returns the count.
-
-    ``path`` is a uadlib checkpoint or a state dict of other YOLOv8 code, bare, nested or with
-    wrapper prefixes (:func:`uadlib.models.checkpoint.read_state_dict`), or the bare name of a checkpoint
-    shipped in ``weights/`` (``uadlib.weights``).
-    """
-    path = shipped_path("weights", path) or path  # a bare name may be a checkpoint shipped with the library
-    try:
-        state = read_state_dict(path)
-    except FileNotFoundError:
-        known = ", ".join(shipped_names("weights")) or "none"
-        raise TrainConfigError(f"key 'weights': checkpoint not found: {path} (shipped weights: {known})") from None
-    except Exception as e:  # torch raises several types for corrupt or foreign files
-        why = ck.load_error_text(e)
-        raise TrainConfigError(f"key 'weights': {why if str(path) in why else f'{path}: {why}'}") from None
-    own = model.state_dict()
-    matched = {k: v for k, v in state.items() if k in own and isinstance(v, torch.Tensor) and v.shape == own[k].shape}
-    if not matched:
-        raise ValueError(f"{path}: no tensor matches the model by name and shape; not a compatible checkpoint")
-    model.load_state_dict(matched, strict=False)
-    if verbose:
-        print(f"weights: {len(matched)}/{len(own)} tensors loaded from {path}")
-    return len(matched)
-
-
-def train(cfg: Mapping[str, Any] | str | Path | None = None, **overrides: Any) -> Path:
+def train(
+    cfg: Mapping[str, Any] | str | Path | None = None,
+    callbacks: Mapping[str, Callback | Iterable[Callback]] | None = None,
+    **overrides: Any,
+) -> Path:
     """Train a detector from a config mapping or recipe path (keyword overrides on top); returns the run directory.
 
     ``train()`` alone trains the default model on the synthetic UAD set. Unknown keys raise
-    :class:`~uadlib.engine.config.TrainConfigError` with the closest known key.
+    :class:`~uadlib.engine.config.TrainConfigError` with the closest known key. ``callbacks`` maps
+    event names to a function or a list of them (:mod:`uadlib.engine.callbacks`).
     """
-    return Trainer(cfg, overrides or None).fit()
+    return Trainer(cfg, overrides or None, callbacks=callbacks).fit()
 
 
-def resume(run: str | Path, **overrides: Any) -> Path:
+def resume(
+    run: str | Path, callbacks: Mapping[str, Callback | Iterable[Callback]] | None = None, **overrides: Any
+) -> Path:
     """Continue the run in ``run`` (its directory or last.pt) to its configured epochs."""
-    return Trainer.resume(run, overrides or None).fit()
+    return Trainer.resume(run, overrides or None, callbacks=callbacks).fit()
