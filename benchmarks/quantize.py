@@ -7,8 +7,8 @@ For each checkpoint of ``--weights`` (default: the shipped UAD-YOLOv8 V4 flight 
 yolov8n checkpoint of your own can be added with a second ``--weights``/``--data`` pair), the
 script exports three files with ``uadlib.export.export_detector`` (fp32; fp16; int8 calibrated on
 ``--calib-images`` images of the dataset's train split; each verified against PyTorch first),
-evaluates the checkpoint and each file on the dataset's validation split exactly as ``uad-val``
-does (the ONNX files through ``uadlib.runtime``'s preprocessing, decode and NMS), and times every
+evaluates the checkpoint and each file on the dataset's validation split with ``uadlib.val``, as
+``uad-val`` does (the ONNX files through ``uadlib.runtime``'s preprocessing, decode and NMS), and times every
 file in onnxruntime at batch 1: one warm-up call each, then ``--rounds`` rounds in which each file
 runs once on the same letterboxed image, in the same order (interleaved, so that a change in
 machine load hits all alike), sessions without busy-waiting threads. Latency is the median over
@@ -35,8 +35,8 @@ from pathlib import Path
 
 import numpy as np
 
+import uadlib
 import uadlib.export.quantize as quantize
-from uadlib.cli import val
 from uadlib.core.resources import shipped_path
 from uadlib.export import export_detector
 from uadlib.export.verify import file_size_mb, ort_session
@@ -45,15 +45,14 @@ PRECISIONS = ("fp32", "fp16", "int8")
 
 
 def evaluate(model: str, data: str, imgsz: int, project: Path, name: str) -> dict:
-    """mAP50 and mAP50-95 of ``model`` (a .pt or .onnx) on ``data``'s val split, through ``uad-val``."""
-    argv = [model, "--data", data, "--imgsz", str(imgsz), "--workers", "0", "--no-plots"]
-    argv += ["--project", str(project), "--name", name]
-    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()) as err:
-        code = val.main(argv)
-    if code != 0:
-        raise SystemExit(f"uad-val {model} failed: {err.getvalue().strip()}")
-    metrics = json.loads((project / name / "metrics.json").read_text())
-    return {"mAP50": metrics["map50"], "mAP50-95": metrics["map50_95"]}
+    """mAP50 and mAP50-95 of ``model`` (a .pt or .onnx) on ``data``'s val split, through ``uadlib.val``."""
+    with contextlib.redirect_stdout(io.StringIO()), warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the evaluation's messages and warnings are not part of the report
+        try:
+            results = uadlib.val(model, data, imgsz, workers=0, plots=False, project=project, name=name)
+        except (FileNotFoundError, ValueError, KeyError) as e:
+            raise SystemExit(f"uadlib.val {model} failed: {e}") from None
+    return {"mAP50": results.map50, "mAP50-95": results.map50_95}
 
 
 def time_files(files: dict[str, Path], imgsz: int, threads: int, rounds: int) -> dict[str, list[float]]:

@@ -46,6 +46,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     # lazy: uadlib.engine imports torch and the models; --help and usage errors must not wait for them
     from uadlib.data.dataset_yaml import DatasetYAMLError
     from uadlib.engine.config import DEFAULTS, TrainConfigError, dump_config, parse_overrides
+    from uadlib.engine.callbacks import CallbackError
     from uadlib.engine.guard import NonFiniteLossError
     from uadlib.engine.trainer import Trainer
     from uadlib.models.builder import ConfigError
@@ -70,11 +71,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (TrainConfigError, ConfigError, DatasetYAMLError, FileNotFoundError, RunDirLocked) as e:
         print(f"uad-train: error: {one_line(e)}", file=sys.stderr)
         return 2
-    except NonFiniteLossError as e:
+    except (NonFiniteLossError, CallbackError) as e:  # a diverged run, a failing callback: exit 1
         print(f"uad-train: {e}", file=sys.stderr)
         return 1
     if trainer.ctx is None or trainer.ctx.main:
-        print(f"results saved to {run_dir}")
+        from uadlib.engine.run_results import TrainResults
+
+        results = TrainResults.from_run(run_dir)  # what uadlib.train returns, read from the run folder
+        if trainer.cfg["verbose"]:
+            print(results.summary())
+        print(f"results saved to {results.save_dir}")
     return 0
 
 

@@ -9,9 +9,12 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
+from typing import TYPE_CHECKING
 
 from uadlib.cli.args import OneLineParser, non_negative_int, positive_int, unit_interval
+
+if TYPE_CHECKING:
+    from uadlib.engine.run_results import ValResults
 
 PROTOCOLS = ("yolo", "coco", "both")  # uadlib.engine.validator.VAL_PROTOCOLS, kept here so --help stays torch-free
 
@@ -69,29 +72,6 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
-def _load(model_path: str, device: str):
-    """(model, what the checkpoint records of its training: ``dataset`` and ``train_args``)."""
-    # lazy: torch (and onnxruntime for .onnx) load only after the arguments parsed, so --help is instant
-    if model_path.endswith(".onnx"):
-        from uadlib.engine.onnx_backend import OnnxDetector
-
-        model = OnnxDetector(model_path)  # uad-export records the checkpoint's dataset in the file
-        return model, dict(model.runtime.metadata.get("dataset") or {}), {}
-    from uadlib.engine.data_setup import trained_on
-    from uadlib.models.checkpoint import model_from_checkpoint, read_checkpoint
-
-    ckpt = read_checkpoint(model_path)
-    return model_from_checkpoint(ckpt, source=model_path).to(device), trained_on(ckpt), ckpt.get("train_args")
-
-
-def _default_imgsz(model, train_args: dict | None) -> int:
-    """The ONNX file's input size, else the checkpoint's training size, else 640."""
-    fixed = getattr(model, "imgsz", None)
-    if fixed:
-        return int(fixed[0])
-    return int((train_args or {}).get("imgsz") or 640)
-
-
 def _check_args(args: argparse.Namespace) -> str | None:
     """The first option out of range that its argument type cannot check, as a one-line message (None when all
     are usable)."""
@@ -129,73 +109,51 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from uadlib.core.files import increment_path
-    from uadlib.core.letterbox import round_to_stride
-    from uadlib.data import YOLODataset, build_dataloader
     from uadlib.engine.checkpoints import load_error_text
-    from uadlib.engine.data_setup import eval_dataset
-    from uadlib.engine.validator import ClassCountMismatch, check_class_count, validate
+    from uadlib.engine.evaluate import build_loader, evaluate, resolve_inputs
+    from uadlib.engine.validator import ClassCountMismatch
 
     try:
-        model, trained, train_args = _load(args.model, args.device)
-        data = eval_dataset(args.data, args.single_cls, trained)
-        check_class_count(
-            model.nc, data["nc"], data["single_cls"], model_label=args.model, data_label=str(data["yaml_file"])
-        )
-    except ClassCountMismatch as e:
+        inputs = resolve_inputs(args.model, args.data, args.imgsz, args.split, args.single_cls, args.device)
+    except ClassCountMismatch as e:  # the message names the data's classes
         hint = "pass --single-cls to evaluate every class as one, or a --data with the model's classes"
-        print(f"uad-val: {e} ({', '.join(data['names'])}); {hint}", file=sys.stderr)
+        print(f"uad-val: {e}; {hint}", file=sys.stderr)
         return 2
     except (FileNotFoundError, ValueError, KeyError) as e:
         print(f"uad-val: {load_error_text(e)}", file=sys.stderr)
         return 2
-    images = data.get(args.split)
-    if not images:
-        print(f"uad-val: {data['yaml_file']}: split {args.split!r} is empty or missing", file=sys.stderr)
-        return 2
-    imgsz = args.imgsz or _default_imgsz(model, train_args)
-    stride = getattr(model, "stride", None)
-    if stride is not None and not getattr(model, "imgsz", None):  # an ONNX file's size is fixed
-        imgsz, note = round_to_stride(imgsz, int(max(float(s) for s in stride)), "--imgsz")
-        if note:
-            print(f"uad-val: warning: {note}", file=sys.stderr)
-    task = getattr(model, "task", "detect")
-    dataset = YOLODataset(
-        images,
-        imgsz=imgsz,
-        task=task,
-        augment=False,
-        nc=None if data["single_cls"] else data["nc"],
-        single_cls=data["single_cls"],
-        name=args.split,
+    for note in inputs.notes:
+        print(f"uad-val: warning: {note}", file=sys.stderr)
+    loader = build_loader(inputs, args.batch, args.workers)  # unusable images: main() reports them
+    n_images = len(loader.dataset)  # type: ignore[arg-type]  # a YOLODataset: sized
+    print(f"uad-val: {inputs.describe(n_images)}")  # before the evaluation, which may take a while
+    results = evaluate(
+        inputs,
+        loader,
+        conf=args.conf,
+        iou=args.iou,
+        max_det=args.max_det,
+        device=args.device,
+        project=args.project,
+        name=args.name,
+        save_json=args.save_json,
+        plots=not args.no_plots,
+        protocol=args.protocol,
+        progress=True,
     )
-    loader = build_dataloader(dataset, args.batch, workers=args.workers, shuffle=False)
-    save_dir = increment_path(Path(args.project) / args.name)
-    single = " as one class" if data["single_cls"] else ""
-    print(f"uad-val: {args.model} on {data['yaml_file']} ({args.split}, {len(dataset)} images{single}), imgsz {imgsz}")
-    try:
-        validate(
-            model,
-            loader,
-            names=data["names"],
-            conf=args.conf,
-            iou=args.iou,
-            max_det=args.max_det,
-            device=args.device,
-            save_dir=save_dir,
-            plots=not args.no_plots,
-            save_json=args.save_json,
-            obb=task == "obb",
-            progress=True,
-            single_cls=data["single_cls"],
-            protocol=args.protocol,
-        )
-    except BaseException:
-        if save_dir.is_dir() and not any(save_dir.iterdir()):
-            save_dir.rmdir()  # a failed validation leaves no empty run folder behind
-        raise
-    print(f"Results saved to {save_dir}")
+    _print_results(results)
     return 0
+
+
+def _print_results(results: ValResults) -> None:
+    """The metrics table, the speeds and where the files are."""
+    sp = results.speed
+    print(results.table)
+    print(
+        f"Speed: {sp['preprocess']:.1f} ms pre-process, {sp['inference']:.1f} ms inference, "
+        f"{sp['nms']:.1f} ms NMS per image"
+    )
+    print(f"Results saved to {results.save_dir}")
 
 
 if __name__ == "__main__":
