@@ -186,8 +186,9 @@ def test_deformconv_export_of_v4_matches_pytorch(imgsz, tmp_path, perturb):
     assert np.abs(want[:, 4:]).max() > 0
 
 
-def test_the_checkpoints_dataset_record_travels_into_the_file_and_uad_val_uses_it(tmp_path, capsys):
-    """uad-val X.onnx defaults to what the checkpoint was trained on, as uad-val X.pt does (single_cls here)."""
+def test_the_checkpoints_dataset_record_travels_into_the_file_and_uad_val_uses_it(tmp_path, capsys, monkeypatch):
+    """uad-val X.onnx defaults to what the checkpoint was trained on, as uad-val X.pt does (single_cls here);
+    the record's paths travel relative to the checkpoint's folder, never absolute."""
     from uadlib.cli.val import main as uad_val
     from uadlib.data.synth import make_uad_dataset
     from uadlib.export import export_detector, read_metadata
@@ -198,7 +199,8 @@ def test_the_checkpoints_dataset_record_travels_into_the_file_and_uad_val_uses_i
     torch.manual_seed(0)
     ckpt = save_checkpoint(tmp_path / "best.pt", build_model("yolov8n.yaml", nc=1), dataset=record)
     onnx_path = export_detector(ckpt, imgsz=64)
-    assert read_metadata(onnx_path)["dataset"] == record
+    assert read_metadata(onnx_path)["dataset"] == {**record, "yaml": "ds/data.yaml", "data": "ds/data.yaml"}
+    monkeypatch.chdir(tmp_path)  # where the relative record resolves (elsewhere: --data)
     rc = uad_val([str(onnx_path), "--project", str(tmp_path / "runs"), "--no-plots"])
     out, err = capsys.readouterr()
     assert rc == 0, err

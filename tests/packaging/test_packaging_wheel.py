@@ -89,6 +89,15 @@ def test_wheel_and_sdist_carry_every_shipped_yaml_and_checkpoint(built):
     assert {str(p.relative_to(REPO)) for _, p in _shipped_files()} - in_sdist == set()
 
 
+def test_wheel_carries_the_py_typed_marker(built):
+    """PEP 561: with uadlib/py.typed in the wheel, users' type checkers read the library's annotations."""
+    assert (REPO / "uadlib" / "py.typed").is_file()
+    with zipfile.ZipFile(built["wheel"]) as zf:
+        assert "uadlib/py.typed" in zf.namelist()
+    with tarfile.open(built["sdist"]) as tf:
+        assert any(name.endswith("/uadlib/py.typed") for name in tf.getnames())
+
+
 @pytest.fixture(scope="module")
 def wheel_env(built) -> dict:
     """A fresh venv holding the wheel (dependencies from the machine), and an environment to run it in."""

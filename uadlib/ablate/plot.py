@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Any
 
 from uadlib.core.files import atomic_write
+from uadlib.core.plotting import matplotlib_api
 
 
 def plot_table(rows: list[dict[str, Any]], out: Path, title: str = "") -> Path | None:
@@ -17,11 +18,10 @@ def plot_table(rows: list[dict[str, Any]], out: Path, title: str = "") -> Path |
     done = [r for r in rows if "mAP50" in r]
     if not done:
         return None
-    try:  # lazy: matplotlib is optional (extra [plots])
-        from matplotlib.backends.backend_agg import FigureCanvasAgg
-        from matplotlib.figure import Figure
-    except ImportError:
+    mpl = matplotlib_api()  # None without matplotlib (optional, extra [plots]); warns once
+    if mpl is None:
         return None
+    Figure, FigureCanvasAgg = mpl
     fig = Figure(figsize=(10, 4))
     FigureCanvasAgg(fig)
     ax = fig.add_subplot(1, 2, 1)

@@ -8,6 +8,8 @@ import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
+from uadlib.core.plotting import new_figure
+
 
 class ResultsCSV:
     """``results.csv``: one row per epoch, columns fixed by the first row.
@@ -70,21 +72,17 @@ def plot_results(csv_path: str | os.PathLike, out: str | os.PathLike | None = No
     """Plot every column of results.csv against the epoch into results.png (None without matplotlib).
 
     Uses matplotlib's object API with the Agg canvas, so it never touches pyplot's global state
-    (safe in notebooks and worker threads).
+    (safe in notebooks and worker threads); without matplotlib it writes nothing and warns once.
     """
-    try:  # lazy: matplotlib is optional (extra [plots]) and slow to import
-        from matplotlib.backends.backend_agg import FigureCanvasAgg
-        from matplotlib.figure import Figure
-    except ImportError:
-        return None
     rows = ResultsCSV(csv_path).read()
     if not rows:
         return None
     keys = [k for k in rows[0] if k != "epoch"]
     cols = min(5, len(keys))
     lines = math.ceil(len(keys) / cols)
-    fig = Figure(figsize=(3.2 * cols, 2.6 * lines))
-    FigureCanvasAgg(fig)
+    fig = new_figure((3.2 * cols, 2.6 * lines))  # None without matplotlib (optional, extra [plots])
+    if fig is None:
+        return None
     epochs = [r["epoch"] for r in rows]
     for i, key in enumerate(keys):
         ax = fig.add_subplot(lines, cols, i + 1)

@@ -24,6 +24,8 @@ import torch
 from torch import nn
 
 from uadlib.core.letterbox import round_to_stride
+from uadlib.core.provenance import portable, provenance
+from uadlib.core.resources import shipped_path
 from uadlib.engine.data_setup import trained_on
 from uadlib.export.friendly import export_friendly
 from uadlib.export.onnx import detector_metadata, export_onnx
@@ -88,18 +90,38 @@ def load_detector(source, nc: int | None = None) -> tuple[DetectionModel, str]:
         raise ExportError(str(e).strip("'\"")) from None
 
 
-def _trained_on(source) -> dict:
-    """The dataset record of a checkpoint (path) being exported; {} for a model or a config."""
+def _checkpoint_of(source) -> tuple[dict, Path | None]:
+    """(the checkpoint dict, the folder its paths are made relative to) of a checkpoint path: its trainer
+    run folder (``RUN/weights/best.pt`` -> ``RUN``), else its own folder; ({}, None) for a model or a config."""
     if not isinstance(source, (str, os.PathLike)) or str(source).endswith((".yaml", ".yml")):
-        return {}
-    return trained_on(read_checkpoint(source))
+        return {}, None
+    path = shipped_path("weights", source) or Path(source)
+    in_run = path.parent.name == "weights" and (path.parent.parent / "args.yaml").is_file()
+    return read_checkpoint(path), path.parent.parent if in_run else path.parent
 
 
-def _recorded_metrics(source) -> dict:
+def _trained_on(ckpt: dict, run: Path | None) -> dict:
+    """The dataset record of the checkpoint being exported, its paths made portable (a shipped YAML by
+    name, another relative to ``run``: the run folder, or the checkpoint's folder); {} for a model or a config."""
+    return portable(trained_on(ckpt), run) if ckpt else {}
+
+
+def export_provenance(ckpt: dict | None = None, run: Path | None = None) -> dict:
+    """The metadata's ``provenance``: the uadlib, torch and onnx versions and the git commit of this export,
+    and under ``checkpoint`` the record the exported checkpoint carries (when it has one), its paths
+    made portable."""
+    import onnx
+
+    record = provenance()
+    record["onnx"] = str(onnx.__version__)
+    recorded = (ckpt or {}).get("provenance")
+    if isinstance(recorded, dict) and recorded:
+        record["checkpoint"] = portable(recorded, run)
+    return record
+
+
+def _recorded_metrics(ckpt: dict) -> dict:
     """The validation metrics a training checkpoint records for its weights (epoch, mAP50, ...); {} otherwise."""
-    if not isinstance(source, (str, os.PathLike)) or str(source).endswith((".yaml", ".yml")):
-        return {}
-    ckpt = read_checkpoint(source)
     metrics = ckpt.get("metrics")
     if not isinstance(metrics, dict) or not metrics:
         return {}
@@ -276,10 +298,12 @@ def export_detector_report(
         },
         output=_output_description(model),
     )
-    trained = _trained_on(model_or_weights)
+    ckpt, run = _checkpoint_of(model_or_weights)
+    trained = _trained_on(ckpt, run)
     if trained:  # uad-val X.onnx evaluates on what the checkpoint was trained on, as uad-val X.pt does
         meta["dataset"] = trained
-    recorded = _recorded_metrics(model_or_weights)
+    meta["provenance"] = export_provenance(ckpt, run)
+    recorded = _recorded_metrics(ckpt)
     if recorded:  # what the trainer measured on the validation set for the exported weights
         meta["checkpoint_metrics"] = recorded
     friendly = copy.deepcopy(model)  # what is traced: export-friendly substitutes swapped in

@@ -324,7 +324,7 @@ class DetectionMetrics:
         paths.append(
             plot_confusion_matrix(r["confusion_matrix"], d / "confusion_matrix_normalized.png", self.names, True)
         )
-        return paths
+        return [p for p in paths if p is not None]  # None: skipped, matplotlib is not installed
 
 
 class OBBMetrics(DetectionMetrics):

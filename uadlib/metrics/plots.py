@@ -1,7 +1,9 @@
 """PNG plots of the metric curves and the confusion matrix.
 
-matplotlib is imported inside each function (it is an optional dependency, extra ``[plots]``), and
-only its object-oriented ``Figure`` API is used, so no global pyplot state or GUI backend is touched.
+matplotlib is an optional dependency (extra ``[plots]``), imported on first use through
+:func:`uadlib.core.plotting.matplotlib_api`; only its object-oriented ``Figure`` API is used, so no
+global pyplot state or GUI backend is touched. Without matplotlib every function returns None and
+writes no file (one warning per process says so).
 """
 
 from __future__ import annotations
@@ -11,13 +13,12 @@ from pathlib import Path
 
 import numpy as np
 
+from uadlib.core.plotting import new_figure
 
-def _figure(size=(6.0, 4.5)):
-    try:
-        from matplotlib.figure import Figure
-    except ImportError as err:  # pragma: no cover - depends on the environment
-        raise ImportError("plotting needs matplotlib: pip install 'uadlib[plots]'") from err
-    return Figure(figsize=size, dpi=150, layout="tight")
+
+def _figure(size: tuple[float, float] = (6.0, 4.5)):
+    """A tight-layout Figure, or None without matplotlib."""
+    return new_figure(size, dpi=150, layout="tight")
 
 
 def _label(names: Sequence[str] | None, c: int) -> str:
@@ -31,12 +32,14 @@ def _save(fig, path: str | Path) -> Path:
     return path
 
 
-def plot_pr_curve(curves: dict, ap50: np.ndarray, path: str | Path, names: Sequence[str] | None = None) -> Path:
+def plot_pr_curve(curves: dict, ap50: np.ndarray, path: str | Path, names: Sequence[str] | None = None) -> Path | None:
     """Precision-recall curve per class (IoU 0.5 envelope) and their mean, with AP50 in the legend.
 
     ``curves`` is the ``"curves"`` entry of :meth:`DetectionMetrics.compute`; ``ap50`` is (nc,).
     """
     fig = _figure()
+    if fig is None:
+        return None
     ax = fig.add_subplot()
     x, y, classes = curves["pr_recall"], curves["pr_precision"], curves["classes"]
     few = len(classes) <= 20  # a legend entry per class only while it stays readable
@@ -52,11 +55,13 @@ def plot_pr_curve(curves: dict, ap50: np.ndarray, path: str | Path, names: Seque
 
 def plot_metric_curve(
     curves: dict, key: str, path: str | Path, names: Sequence[str] | None = None, ylabel: str | None = None
-) -> Path:
+) -> Path | None:
     """``"precision"``, ``"recall"`` or ``"f1"`` against confidence, per class and the class mean."""
     if key not in ("precision", "recall", "f1"):
         raise ValueError(f"plot_metric_curve: key must be precision, recall or f1, got {key!r}")
     fig = _figure()
+    if fig is None:
+        return None
     ax = fig.add_subplot()
     x, y, classes = curves["confidence"], curves[key], curves["classes"]
     few = len(classes) <= 20
@@ -74,7 +79,7 @@ def plot_metric_curve(
 
 def plot_confusion_matrix(
     matrix: np.ndarray, path: str | Path, names: Sequence[str] | None = None, normalize: bool = True
-) -> Path:
+) -> Path | None:
     """Heat map of a (nc + 1, nc + 1) ``[predicted, true]`` matrix; normalised per true class."""
     matrix = np.asarray(matrix, dtype=np.float64)
     nc = matrix.shape[0] - 1
@@ -84,6 +89,8 @@ def plot_confusion_matrix(
     labels = [_label(names, c) for c in range(nc)] + ["background"]
     side = min(4.0 + 0.4 * (nc + 1), 16.0)
     fig = _figure((side, side * 0.85))
+    if fig is None:
+        return None
     ax = fig.add_subplot()
     im = ax.imshow(matrix, cmap="Blues", vmin=0.0, vmax=1.0 if normalize else None)
     fig.colorbar(im, ax=ax, fraction=0.046)
