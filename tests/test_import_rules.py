@@ -17,7 +17,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "uadlib"
 
 FLOOR = {"core"}
 # the deployment side: numpy, OpenCV and onnxruntime only
-APPLICATIONS = {"runtime", "stereo", "avoid", "track", "mapping", "landing", "road"}
+APPLICATIONS = {"runtime", "stereo", "avoid", "track", "mapping", "landing", "road", "vehicle"}
 # the simulated worlds (renderers, scene catalogues) and the closed loops that fly the applications through them
 WORLDS, SIMULATIONS = {"worlds"}, {"sim"}
 DEPLOYMENT = APPLICATIONS | WORLDS | SIMULATIONS
@@ -75,6 +75,48 @@ def _violations(sources: set[str], allowed) -> list[str]:
     return bad
 
 
+TRAINING = {"registry", "nn", "models", "ops", "losses", "data", "engine", "metrics", "profile", "ablate", "export"}
+# The one seam: every import from the training side into the deployment side, by module prefix, with its reason.
+SEAM = (
+    ("uadlib.data.synth", "uadlib.worlds", "the synthetic data generators draw the simulated worlds"),
+    ("uadlib.engine.action", "uadlib.track", "the action network trains on the tracker's actions, patches, evaluation"),
+    ("uadlib.engine.action.run", "uadlib.worlds.pursuit", "its training sequences come from the pursuit world"),
+    ("uadlib.models.action_net", "uadlib.track.actions", "the action set fixes the network's output size"),
+    ("uadlib.export.action", "uadlib.track", "the action-net writer uses its reader's format tag and action names"),
+    ("uadlib.models.predictor", "uadlib.runtime", "the torch detector shares the runtime's pre- and post-processing"),
+    ("uadlib.engine.onnx_backend", "uadlib.runtime", "evaluating an exported file runs it in the runtime"),
+    ("uadlib.export", "uadlib.runtime", "an exported file is verified and measured in the runtime that reads it"),
+)
+
+
+def _crossings() -> list[tuple[str, str]]:
+    """(module, imported name) for every training-side import of a deployment-side module."""
+    return [
+        (mod, name)
+        for mod, names in sorted(GRAPH.items())
+        if _package_of(mod) in TRAINING
+        for name in sorted(names)
+        if _package_of(name) in DEPLOYMENT
+    ]
+
+
+def _on_seam(mod: str, name: str) -> tuple[str, str, str] | None:
+    for entry in SEAM:
+        src, dst, _ = entry
+        if (mod == src or mod.startswith(src + ".")) and (name == dst or name.startswith(dst + ".")):
+            return entry
+    return None
+
+
+def test_the_training_side_reaches_the_deployment_side_only_through_the_seam():
+    assert [f"{m} imports {n}" for m, n in _crossings() if _on_seam(m, n) is None] == []
+
+
+def test_every_seam_entry_is_still_used():
+    used = {_on_seam(m, n) for m, n in _crossings()}
+    assert [entry[:2] for entry in SEAM if entry not in used] == []
+
+
 def test_the_rules_see_every_package():
     packages = {_package_of(m) for m, _ in MODULES} - {None}
     assert {"core", "stereo", "mapping", "engine", "models"} <= packages
@@ -109,10 +151,15 @@ def test_importing_the_engine_loads_no_application_and_no_simulation():
         "import sys, uadlib.engine\n"
         "banned = ('road', 'landing', 'mapping', 'avoid', 'sim')\n"
         "print(sorted(m for m in sys.modules if m.startswith('uadlib.') and m.split('.')[1] in banned))\n"
+        "print(sum(m.startswith('uadlib') for m in sys.modules))\n"
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
-    assert proc.stdout.strip() == "[]"
+    banned, count = proc.stdout.split("\n")[:2]
+    assert banned == "[]"
+    # the engine is the trainer, not the library: it loads under half of uadlib's modules (134 of 301 at
+    # the time of writing; 198 of 252 when data generation still pulled in every simulation)
+    assert int(count) < len(MODULES) / 2
 
 
 def test_only_entry_points_import_cli():
