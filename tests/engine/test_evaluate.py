@@ -82,9 +82,8 @@ def test_a_checkpoint_scores_what_uad_val_writes(tmp_path, checkpoint, uad_1cls,
     saved = _cli_metrics(tmp_path, checkpoint)
     assert f"on {uad_1cls} (val, 4 images)" in capsys.readouterr().out
     _check_equal(results, saved)
-    assert (
-        saved["confusion_matrix"][0][1] > 0 and results.n_images == 4
-    )  # detections were made and counted and results.protocol == "yolo" and results.coco is None
+    assert saved["confusion_matrix"][0][1] > 0 and results.n_images == 4  # detections were made and counted
+    assert results.protocol == "yolo" and results.coco is None
     assert results.save_dir == tmp_path / "lib" / "exp"
     assert json.loads((results.save_dir / "metrics.json").read_text()) == results.to_dict()  # speeds included
 
@@ -95,6 +94,12 @@ def test_its_onnx_export_scores_what_uad_val_writes(tmp_path, checkpoint, onnx_f
     _check_equal(results, saved)
     torch_results = val(checkpoint, project=None, **COMMON)
     assert results.map50_95 == pytest.approx(torch_results.map50_95, abs=1e-3)  # the deployment pipeline agrees
+
+
+def test_an_onnx_file_finds_the_data_it_records_relative_to_its_folder(tmp_path, onnx_file, uad_1cls, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # elsewhere: the recorded path is relative to the file's folder, not to here
+    results = val(onnx_file, project=None, workers=0, plots=False)
+    assert results.n_images == 4
 
 
 def test_to_dict_round_trips_through_json(tmp_path, checkpoint):

@@ -114,6 +114,28 @@ def portable_path(path: str | os.PathLike, base: str | os.PathLike | None = None
     return PureWindowsPath(text).name if "\\" in text else PurePosixPath(text).name
 
 
+def run_folder_of(model_file: str | os.PathLike) -> Path:
+    """The folder a model file's relative records are relative to: the trainer's run folder for a file in
+    ``RUN/weights/`` (where ``RUN/args.yaml`` exists), else the file's own folder."""
+    path = Path(model_file).expanduser()
+    in_run = path.parent.name == "weights" and (path.parent.parent / "args.yaml").is_file()
+    return path.parent.parent if in_run else path.parent
+
+
+def located(path: str | None, base: str | os.PathLike | None) -> str | None:
+    """A recorded relative path as a file that exists: as given from the working directory, else from
+    ``base`` (the run folder it was recorded against); None when neither holds it."""
+    if not path:
+        return None
+    if Path(path).expanduser().is_file():
+        return path
+    if base is not None and not is_absolute_path(path):
+        candidate = Path(base) / path
+        if candidate.is_file():
+            return os.fspath(candidate)
+    return None
+
+
 def portable(value: Any, base: str | os.PathLike | None = None) -> Any:
     """A copy of ``value`` (plain data: mappings, lists, tuples, strings ...) with every absolute path
     string rewritten by :func:`portable_path`; tensors and other values are returned as they are."""

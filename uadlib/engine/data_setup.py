@@ -14,6 +14,7 @@ from typing import Any
 import torch
 from torch.utils.data import DataLoader
 
+from uadlib.core.provenance import located
 from uadlib.core.resources import shipped_file, shipped_names
 from uadlib.data import YOLODataset, build_dataloader, load_dataset_yaml, synth
 from uadlib.data.augment.defaults import DEFAULT_AUG
@@ -95,16 +96,20 @@ def trained_on(ckpt: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def eval_dataset(
-    data: str | None = None, single_cls: bool | None = None, trained: Mapping[str, Any] | None = None
+    data: str | None = None,
+    single_cls: bool | None = None,
+    trained: Mapping[str, Any] | None = None,
+    base: str | os.PathLike | None = None,
 ) -> dict[str, Any]:
     """The dataset to evaluate a model on: explicit ``data`` / ``single_cls`` first, else what the
-    model was trained on (``trained``: a checkpoint's ``dataset`` record), else the synthetic UAD set
-    with every class kept.
+    model was trained on (``trained``: a checkpoint's ``dataset`` record, whose relative paths are read
+    from the working directory, else from ``base``: the model file's run folder), else the synthetic UAD
+    set with every class kept.
     """
     trained = trained or {}
     if data is None and trained:
-        recorded = trained.get("yaml")
-        data = recorded if recorded and Path(recorded).is_file() else trained.get("data")
+        named = trained.get("data")
+        data = located(trained.get("yaml"), base) or located(named, base) or named
     d = load_data(data)
     if single_cls is None:
         single_cls = bool(trained.get("single_cls", False) or d.get("single_cls", False))

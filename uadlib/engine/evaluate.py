@@ -73,6 +73,10 @@ def _load(model: Any, device: str) -> tuple[Any, str, dict, dict | None]:
 
         detector = OnnxDetector(path)  # uad-export records the checkpoint's dataset in the file
         return detector, path, dict(detector.runtime.metadata.get("dataset") or {}), {}
+    return _load_checkpoint(path, device)
+
+
+def _load_checkpoint(path: str, device: str) -> tuple[Any, str, dict, dict | None]:
     from uadlib.engine.data_setup import trained_on
     from uadlib.models.checkpoint import model_from_checkpoint, read_checkpoint
 
@@ -109,11 +113,14 @@ def resolve_inputs(
     the file), :class:`~uadlib.engine.validator.ClassCountMismatch` (naming the data's classes) when
     the class counts differ outside a single-class evaluation, ValueError for an empty split.
     """
+    from uadlib.core.provenance import run_folder_of
     from uadlib.engine.data_setup import eval_dataset
     from uadlib.engine.validator import ClassCountMismatch, check_class_count
 
     loaded, label, trained, train_args = _load(model, device)
-    d = eval_dataset(os.fspath(data) if data is not None else None, single_cls, trained)
+    # a recorded relative dataset path is relative to the run folder of the file that recorded it
+    base = run_folder_of(model) if isinstance(model, str | os.PathLike) else None
+    d = eval_dataset(os.fspath(data) if data is not None else None, single_cls, trained, base)
     try:
         check_class_count(loaded.nc, d["nc"], d["single_cls"], model_label=label, data_label=str(d["yaml_file"]))
     except ClassCountMismatch as e:

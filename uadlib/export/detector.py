@@ -24,7 +24,7 @@ import torch
 from torch import nn
 
 from uadlib.core.letterbox import round_to_stride
-from uadlib.core.provenance import portable, provenance
+from uadlib.core.provenance import portable, provenance, run_folder_of
 from uadlib.core.resources import shipped_path
 from uadlib.engine.data_setup import trained_on
 from uadlib.export.friendly import export_friendly
@@ -96,8 +96,7 @@ def _checkpoint_of(source) -> tuple[dict, Path | None]:
     if not isinstance(source, (str, os.PathLike)) or str(source).endswith((".yaml", ".yml")):
         return {}, None
     path = shipped_path("weights", source) or Path(source)
-    in_run = path.parent.name == "weights" and (path.parent.parent / "args.yaml").is_file()
-    return read_checkpoint(path), path.parent.parent if in_run else path.parent
+    return read_checkpoint(path), run_folder_of(path)
 
 
 def _trained_on(ckpt: dict, run: Path | None) -> dict:
