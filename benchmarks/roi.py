@@ -19,7 +19,9 @@ import time
 
 import numpy as np
 
-from uadlib.mapping import RegionOfInterest, VoxelMap, first_occupied, roi_count, roi_points, unpack_keys
+from uadlib.mapping import RegionOfInterest, VoxelMap, first_occupied, roi_points
+from uadlib.mapping.roi import roi_count
+from uadlib.mapping.voxel_map import unpack_keys
 
 TABLE1 = [  # depth (m), calculated voxels, computation time (s) as printed in the paper
     (7, 81, 0.0032),

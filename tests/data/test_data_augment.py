@@ -12,14 +12,9 @@ import pytest
 
 from uadlib.core.boxes import xywhr2corners
 from uadlib.data import YOLODataset
-from uadlib.data.augment import (
-    apply_affine,
-    augment_hsv,
-    crop_boxes,
-    letterbox,
-    random_affine_matrix,
-    warp_image,
-)
+from uadlib.data.augment import letterbox
+from uadlib.data.augment.affine import apply_affine, crop_boxes, random_affine_matrix, warp_image
+from uadlib.data.augment.photometric import augment_hsv
 
 NO_COLOUR = dict(hsv_h=0.0, hsv_s=0.0, hsv_v=0.0)
 TOL = 1.6  # px: bilinear edge pixels and rounding

@@ -10,15 +10,9 @@ import pytest
 
 from uadlib.cli.synth import main as synth_main
 from uadlib.data import YOLODataset, load_dataset_yaml
-from uadlib.data.synth import (
-    FLIGHT_NAMES,
-    UAD_NAMES,
-    default_dataset,
-    ensure_synth_dataset,
-    flight_scene,
-    make_flight_dataset,
-)
+from uadlib.data.synth import UAD_NAMES, default_dataset, ensure_synth_dataset, flight_scene, make_flight_dataset
 from uadlib.data.synth import flight as flight_module
+from uadlib.data.synth.flight import FLIGHT_NAMES
 from uadlib.worlds import obstacles as world
 
 

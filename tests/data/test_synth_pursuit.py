@@ -9,8 +9,9 @@ import pytest
 
 from uadlib.cli.synth import main as synth_main
 from uadlib.data import load_dataset_yaml
-from uadlib.data.synth import PURSUIT_NAMES, default_dataset, ensure_synth_dataset, make_pursuit_dataset, pursuit_scene
+from uadlib.data.synth import default_dataset, ensure_synth_dataset, make_pursuit_dataset, pursuit_scene
 from uadlib.data.synth import pursuit as pursuit_module
+from uadlib.data.synth.pursuit import PURSUIT_NAMES
 from uadlib.worlds.pursuit.sequences import read_sequence
 
 SRC = (320, 240)  # crops refer to this frame; only their windows are rendered

@@ -5,7 +5,8 @@ import math
 import pytest
 import torch
 
-from uadlib.losses import IOU_KINDS, bbox_iou_loss
+from uadlib.losses import bbox_iou_loss
+from uadlib.losses.iou import IOU_KINDS
 from uadlib.ops.iou import aligned_iou
 
 

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 import torch
 
-from uadlib.losses import ROTATED_IOU_KINDS, rotated_eiou_penalty, rotated_iou, rotated_iou_loss
+from uadlib.losses import rotated_eiou_penalty, rotated_iou, rotated_iou_loss
+from uadlib.losses.iou import ROTATED_IOU_KINDS
 from uadlib.ops.iou import aligned_iou
 
 

@@ -7,7 +7,8 @@ import pytest
 import torch
 import torch.nn.functional as F
 
-from uadlib.losses import DetectionLoss, dfl_decode, distribution_focal_loss
+from uadlib.losses import DetectionLoss, dfl_decode
+from uadlib.losses.dfl import distribution_focal_loss
 from uadlib.ops.anchors import bbox2dist, make_anchors
 
 

@@ -5,7 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from uadlib.mapping import Pose, body_to_world, rotation_body_to_world, world_to_body, yaw_body_to_world
+from uadlib.mapping import Pose, body_to_world, yaw_body_to_world
+from uadlib.mapping.pose import rotation_body_to_world, world_to_body
 
 FWD, RIGHT, UP = np.array([0.0, 1.0, 0.0]), np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.0, 1.0])
 

@@ -5,15 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from uadlib.mapping import (
-    RegionOfInterest,
-    VoxelMap,
-    first_occupied,
-    roi_count,
-    roi_points,
-    roi_to_world,
-    roi_volume_estimate,
-)
+from uadlib.mapping import RegionOfInterest, VoxelMap, first_occupied, roi_points, roi_to_world, roi_volume_estimate
+from uadlib.mapping.roi import roi_count
 
 # Bigazzi et al. 2022, Table 1: depth (m) -> calculated voxels, at 0.5 m resolution and 24 deg FOV.
 TABLE1 = {7: 81, 10: 139, 20: 443, 30: 915, 50: 2361, 70: 4477, 90: 7261, 120: 12699}

@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from uadlib.mapping import OccupancyModel, Pose, VoxelMap, inflation_offsets, pack_keys, unpack_keys
-from uadlib.mapping.voxel_map import INDEX_MAX, INDEX_MIN, ray_free_keys
+from uadlib.mapping import OccupancyModel, Pose, VoxelMap
+from uadlib.mapping.voxel_map import INDEX_MAX, INDEX_MIN, inflation_offsets, pack_keys, ray_free_keys, unpack_keys
 
 
 def _logit(p):

@@ -16,18 +16,9 @@ import numpy as np
 import pytest
 
 from uadlib.runtime.errors import RuntimeInputError
-from uadlib.runtime.live import (
-    LiveFrame,
-    LiveSource,
-    PairedLiveSources,
-    ReconnectPolicy,
-    has_gstreamer,
-    is_live_source,
-    open_live_stereo,
-    parse_live_source,
-    predict_live,
-    split_side_by_side,
-)
+from uadlib.runtime.live import LiveFrame, LiveSource, ReconnectPolicy, is_live_source, open_live_stereo, predict_live
+from uadlib.runtime.live.spec import has_gstreamer, parse_live_source
+from uadlib.runtime.live.stereo import PairedLiveSources, split_side_by_side
 from uadlib.runtime.results import ImageResult, Timing
 
 FFMPEG = shutil.which("ffmpeg")

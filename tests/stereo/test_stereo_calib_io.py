@@ -6,13 +6,8 @@ import numpy as np
 import pytest
 import yaml
 
-from uadlib.stereo import (
-    CalibrationFileError,
-    calibration_to_dict,
-    load_calibration,
-    rectify,
-    save_calibration,
-)
+from uadlib.stereo import CalibrationFileError, load_calibration, rectify, save_calibration
+from uadlib.stereo.calib_io import calibration_to_dict
 
 
 @pytest.fixture()

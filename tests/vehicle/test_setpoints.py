@@ -10,16 +10,8 @@ import pytest
 from uadlib.avoid.command import Command as AvoidCommand
 from uadlib.sim.flight.loop import DroneLimits
 from uadlib.track.servo import Command as ServoCommand
-from uadlib.vehicle import (
-    FRAMES,
-    VELOCITY_YAW_RATE_MASK,
-    MavlinkUnavailable,
-    MavlinkVehicle,
-    Setpoint,
-    VehicleLimits,
-    from_avoid_command,
-    to_setpoint,
-)
+from uadlib.vehicle import MavlinkUnavailable, MavlinkVehicle, Setpoint, VehicleLimits
+from uadlib.vehicle.setpoints import FRAMES, VELOCITY_YAW_RATE_MASK, from_avoid_command, to_setpoint
 
 LIMITS = VehicleLimits(cruise_speed_mps=3.0, slow_speed_mps=1.5, avoid_speed_mps=1.0, max_climb_rate_mps=0.8)
 

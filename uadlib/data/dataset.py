@@ -15,19 +15,13 @@ from torch.utils.data import Dataset
 
 from uadlib.core.boxes import corners2xywhr, corners2xyxy, xywh2xyxy, xywhr2corners, xyxy2corners
 from uadlib.core.images import read_image
+from uadlib.data.augment.affine import random_affine
+from uadlib.data.augment.defaults import merge_hyp
+from uadlib.data.augment.letterbox import rect_shapes, resize_long_side
+from uadlib.data.augment.mosaic import mosaic4
+from uadlib.data.augment.photometric import augment_hsv, flip_ud, mixup_images
 
-from .augment import (
-    augment_hsv,
-    flip_lr,
-    flip_ud,
-    letterbox,
-    merge_hyp,
-    mixup_images,
-    mosaic4,
-    random_affine,
-    rect_shapes,
-    resize_long_side,
-)
+from .augment import flip_lr, letterbox
 from .augment.affine import corner_area
 from .dataset_yaml import resolve_images
 from .scan import scan_dataset

@@ -7,26 +7,16 @@
   :func:`rotated_iou_loss` (ProbIoU, ProbIoU + CIoU or EIoU terms).
 """
 
-from uadlib.losses.assigner import Assignment, RotatedTaskAlignedAssigner, TaskAlignedAssigner
-from uadlib.losses.dfl import dfl_decode, distribution_focal_loss
-from uadlib.losses.iou import (
-    IOU_KINDS,
-    ROTATED_IOU_KINDS,
-    bbox_iou_loss,
-    rotated_eiou_penalty,
-    rotated_iou,
-    rotated_iou_loss,
-)
+from uadlib.losses.assigner import RotatedTaskAlignedAssigner, TaskAlignedAssigner
+from uadlib.losses.dfl import dfl_decode
+from uadlib.losses.iou import bbox_iou_loss, rotated_eiou_penalty, rotated_iou, rotated_iou_loss
 from uadlib.losses.obb import OBBLoss, align_rbox_to_angle, rbox2dist
 from uadlib.losses.v5 import AnchorLoss, v5_scaled_gains
 from uadlib.losses.v8 import DetectionLoss
 from uadlib.losses.v10 import DualAssignmentLoss
 
 __all__ = [
-    "IOU_KINDS",
-    "ROTATED_IOU_KINDS",
     "AnchorLoss",
-    "Assignment",
     "DetectionLoss",
     "DualAssignmentLoss",
     "OBBLoss",
@@ -35,7 +25,6 @@ __all__ = [
     "align_rbox_to_angle",
     "bbox_iou_loss",
     "dfl_decode",
-    "distribution_focal_loss",
     "rbox2dist",
     "rotated_eiou_penalty",
     "rotated_iou",

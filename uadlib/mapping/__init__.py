@@ -11,32 +11,10 @@ from uadlib.mapping.detection import (
     vision_detector,
 )
 from uadlib.mapping.key_index import KeyIndex
-from uadlib.mapping.pose import (
-    Pose,
-    body_to_world,
-    rotation_body_to_world,
-    world_to_body,
-    yaw_body_to_world,
-)
+from uadlib.mapping.pose import Pose, body_to_world, yaw_body_to_world
 from uadlib.mapping.radar import RadarGate, cartesian_to_radar, radar_plane_to_world, radar_to_plane
-from uadlib.mapping.roi import (
-    RegionOfInterest,
-    RoiHit,
-    first_occupied,
-    roi_count,
-    roi_points,
-    roi_to_world,
-    roi_volume_estimate,
-)
-from uadlib.mapping.voxel_map import (
-    OccupancyModel,
-    VoxelMap,
-    inflation_offsets,
-    pack_keys,
-    ray_free_keys,
-    unpack_keys,
-    voxel_indices,
-)
+from uadlib.mapping.roi import RegionOfInterest, RoiHit, first_occupied, roi_points, roi_to_world, roi_volume_estimate
+from uadlib.mapping.voxel_map import OccupancyModel, VoxelMap
 
 __all__ = [
     "ClimbAvoidance",
@@ -54,20 +32,12 @@ __all__ = [
     "body_to_world",
     "cartesian_to_radar",
     "first_occupied",
-    "inflation_offsets",
-    "pack_keys",
     "radar_detector",
     "radar_plane_to_world",
     "radar_to_plane",
-    "ray_free_keys",
-    "roi_count",
     "roi_points",
     "roi_to_world",
     "roi_volume_estimate",
-    "rotation_body_to_world",
-    "unpack_keys",
     "vision_detector",
-    "voxel_indices",
-    "world_to_body",
     "yaw_body_to_world",
 ]

@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import uadlib.nn  # noqa: F401  (registers the blocks)
-from uadlib.models.builder import ConfigError, LayerRecord, build_layers
+from uadlib.models.builder import ConfigError
 from uadlib.models.checkpoint import (
     StateDictMismatch,
     atomic_save,
@@ -15,7 +15,7 @@ from uadlib.models.checkpoint import (
     save_checkpoint,
 )
 from uadlib.models.detection import DetectionModel
-from uadlib.models.zoo import resolve_config, zoo_names
+from uadlib.models.zoo import resolve_config
 
 
 def build_model(
@@ -28,15 +28,12 @@ def build_model(
 __all__ = [
     "ConfigError",
     "DetectionModel",
-    "LayerRecord",
     "StateDictMismatch",
     "atomic_save",
-    "build_layers",
     "build_model",
     "import_state_dict",
     "load_model",
     "read_checkpoint",
-    "resolve_config",
     "save_checkpoint",
-    "zoo_names",
+    "resolve_config",
 ]

@@ -3,13 +3,7 @@
 Deployment side: numpy and OpenCV only. See docs/stereo.md.
 """
 
-from uadlib.stereo.calib_io import (
-    CalibrationFileError,
-    calibration_from_dict,
-    calibration_to_dict,
-    load_calibration,
-    save_calibration,
-)
+from uadlib.stereo.calib_io import CalibrationFileError, load_calibration, save_calibration
 from uadlib.stereo.calibration import (
     RADIAL_K1K2,
     CameraCalibration,
@@ -17,14 +11,13 @@ from uadlib.stereo.calibration import (
     calibrate_camera,
     calibrate_stereo,
     detect_stereo_views,
-    detect_views,
     rectify,
 )
 from uadlib.stereo.chessboard import ChessboardSpec, find_chessboard_corners
 from uadlib.stereo.disparity import SGBMConfig, compute_disparity, depth_from_disparity, depth_map, depth_sigma
 from uadlib.stereo.pointcloud import CAMERA_TO_BODY, camera_mount_rotation, camera_to_body, depth_to_points, pixel_rays
 from uadlib.stereo.ranging import BoxRanges, box_depths, range_boxes
-from uadlib.stereo.rectification import RectificationMaps, rectification_maps, rectify_pair, rectify_points
+from uadlib.stereo.rectification import rectification_maps, rectify_pair, rectify_points
 
 __all__ = [
     "CAMERA_TO_BODY",
@@ -33,7 +26,6 @@ __all__ = [
     "CalibrationFileError",
     "CameraCalibration",
     "ChessboardSpec",
-    "RectificationMaps",
     "SGBMConfig",
     "StereoCalibration",
     "box_depths",
@@ -41,15 +33,12 @@ __all__ = [
     "camera_mount_rotation",
     "camera_to_body",
     "calibrate_stereo",
-    "calibration_from_dict",
-    "calibration_to_dict",
     "compute_disparity",
     "depth_from_disparity",
     "depth_map",
     "depth_sigma",
     "depth_to_points",
     "detect_stereo_views",
-    "detect_views",
     "find_chessboard_corners",
     "load_calibration",
     "pixel_rays",

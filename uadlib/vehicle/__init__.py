@@ -5,30 +5,13 @@ as ``SET_POSITION_TARGET_LOCAL_NED`` body-frame velocity and yaw-rate setpoints;
 (:mod:`uadlib.vehicle.setpoints`) needs no pymavlink. Deployment side: no torch. See docs/vehicle.md.
 """
 
-from uadlib.vehicle.mavlink import MavlinkUnavailable, MavlinkVehicle, load_mavutil
-from uadlib.vehicle.setpoints import (
-    FRAMES,
-    HOVER,
-    VELOCITY_YAW_RATE_MASK,
-    Setpoint,
-    VehicleLimits,
-    clamp,
-    from_avoid_command,
-    from_servo_command,
-    to_setpoint,
-)
+from uadlib.vehicle.mavlink import MavlinkUnavailable, MavlinkVehicle
+from uadlib.vehicle.setpoints import Setpoint, VehicleLimits, clamp
 
 __all__ = [
-    "FRAMES",
-    "HOVER",
-    "VELOCITY_YAW_RATE_MASK",
     "MavlinkUnavailable",
     "MavlinkVehicle",
     "Setpoint",
     "VehicleLimits",
     "clamp",
-    "from_avoid_command",
-    "from_servo_command",
-    "load_mavutil",
-    "to_setpoint",
 ]

@@ -13,25 +13,19 @@ function               input                                    output
 All return the written ``data.yaml``; none downloads anything.
 """
 
-from .coco import convert_coco, read_coco_json
-from .common import Annotation, Object, write_yolo_dataset
-from .dota import DOTA_V1_NAMES, convert_dota, read_dota_txt
-from .kitti import KITTI_NAMES, VISDRONE_NAMES, convert_kitti, convert_visdrone
-from .voc import convert_voc, read_voc_xml
+from .coco import convert_coco
+from .common import Object
+from .dota import DOTA_V1_NAMES, convert_dota
+from .kitti import KITTI_NAMES, convert_kitti, convert_visdrone
+from .voc import convert_voc
 
 __all__ = [
-    "Annotation",
     "DOTA_V1_NAMES",
     "KITTI_NAMES",
     "Object",
-    "VISDRONE_NAMES",
     "convert_coco",
     "convert_dota",
     "convert_kitti",
     "convert_visdrone",
     "convert_voc",
-    "read_coco_json",
-    "read_dota_txt",
-    "read_voc_xml",
-    "write_yolo_dataset",
 ]

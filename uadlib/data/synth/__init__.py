@@ -17,9 +17,9 @@ import os
 from pathlib import Path
 from typing import Any
 
-from .flight import FLIGHT_NAMES, flight_scene
-from .landing import LANDING_NAMES, landing_scene
-from .pursuit import PURSUIT_NAMES, make_pursuit_dataset, pursuit_scene
+from .flight import flight_scene
+from .landing import landing_scene
+from .pursuit import make_pursuit_dataset, pursuit_scene
 from .uad import UAD_NAMES, uad_scene
 from .writer import _MAKERS, ensure_synth_dataset, make_flight_dataset, make_landing_dataset, make_uad_dataset
 
@@ -43,13 +43,8 @@ def default_dataset(kind: str = "uad", root: str | Path | None = None, **kwargs:
 
 
 __all__ = [
-    "FLIGHT_NAMES",
-    "LANDING_NAMES",
-    "PURSUIT_NAMES",
     "UAD_NAMES",
     "default_dataset",
-    "default_root",
-    "ensure_synth_dataset",
     "flight_scene",
     "landing_scene",
     "pursuit_scene",

@@ -16,7 +16,6 @@ from uadlib.engine.action.config import ActionTrainConfig, ActionTrainConfigErro
 from uadlib.engine.action.run import (
     ActionTrainResult,
     evaluate_onnx,
-    export_best,
     export_run,
     load_training_sequences,
     train,
@@ -29,7 +28,6 @@ __all__ = [
     "ActionTrainConfigError",
     "ActionTrainResult",
     "evaluate_onnx",
-    "export_best",
     "export_run",
     "load_config",
     "load_training_sequences",

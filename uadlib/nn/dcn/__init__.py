@@ -38,14 +38,12 @@ from uadlib.nn.dcn.flops import deform_conv2d_extra_flops
 from uadlib.nn.dcn.functional import _GATHER_TRAIN_CHANNELS as _GATHER_TRAIN_CHANNELS
 from uadlib.nn.dcn.functional import deform_conv2d
 from uadlib.nn.dcn.gather import _conv_gather as _conv_gather
-from uadlib.nn.dcn.geometry import IntPair
 from uadlib.nn.dcn.modules import DeformConv2d, ModulatedDeformConv2d, deform_convs, onnx_export_op
 from uadlib.nn.dcn.onnx import ONNX_OPS, onnx_deform_conv2d
 
 __all__ = [
     "ONNX_OPS",
     "DeformConv2d",
-    "IntPair",
     "ModulatedDeformConv2d",
     "deform_conv2d",
     "deform_conv2d_extra_flops",

@@ -9,28 +9,15 @@ is ``uad-predict``'s run on a live source. See docs/live.md.
 
 from uadlib.runtime.live.predict import predict_live
 from uadlib.runtime.live.reader import LiveFrame, LiveSource, ReconnectPolicy
-from uadlib.runtime.live.spec import STREAM_SCHEMES, LiveSpec, has_gstreamer, is_live_source, parse_live_source
-from uadlib.runtime.live.stereo import (
-    LiveStereoPair,
-    PairedLiveSources,
-    SideBySideSource,
-    open_live_stereo,
-    split_side_by_side,
-)
+from uadlib.runtime.live.spec import is_live_source
+from uadlib.runtime.live.stereo import LiveStereoPair, open_live_stereo
 
 __all__ = [
-    "STREAM_SCHEMES",
     "LiveFrame",
     "LiveSource",
-    "LiveSpec",
     "LiveStereoPair",
-    "PairedLiveSources",
     "ReconnectPolicy",
-    "SideBySideSource",
-    "has_gstreamer",
     "is_live_source",
     "open_live_stereo",
-    "parse_live_source",
     "predict_live",
-    "split_side_by_side",
 ]

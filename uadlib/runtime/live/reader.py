@@ -97,7 +97,7 @@ class LiveSource:
     keeps a few to pair by time). Use it as a context manager, or call :meth:`close`.
 
     Args:
-        source: what :func:`~uadlib.runtime.live.parse_live_source` accepts.
+        source: what :func:`~uadlib.runtime.live.spec.parse_live_source` accepts.
         reconnect: the backoff for the first open and after a drop.
         open_timeout_s, read_timeout_s: OpenCV's FFmpeg timeouts for streams; a read that waits longer
             counts as a drop.
