@@ -55,9 +55,10 @@ class AvoidRecorder:
     def skip(self, name: str, problem: str) -> None:
         self.skipped.append(f"{name}: {problem}")
 
-    def write(self, name: str, outcome: FrameOutcome) -> dict:
-        """Record one frame; returns its JSON record."""
-        record = frame_record(name, outcome)
+    def write(self, name: str, outcome: FrameOutcome, extra: dict | None = None) -> dict:
+        """Record one frame (``extra``: more fields for its record, e.g. a live frame's capture time);
+        returns its JSON record."""
+        record = {**frame_record(name, outcome), **(extra or {})}
         self._jsonl.write(json.dumps(record) + "\n")
         self._jsonl.flush()
         self.frames += 1

@@ -13,7 +13,7 @@ from __future__ import annotations
 import sys
 from collections.abc import Sequence
 
-from uadlib.cli.args import OneLineParser, positive_int
+from uadlib.cli.args import OneLineParser, needs_training_packages, positive_int
 
 EPILOG = """\
 Running a recipe again resumes it: finished arms are reused, interrupted ones continue from their
@@ -56,6 +56,7 @@ def build_parser() -> OneLineParser:
     return ap
 
 
+@needs_training_packages("uad-ablate")
 def main(argv: Sequence[str] | None = None) -> int:
     ap = build_parser()
     ns = ap.parse_args(argv)

@@ -4,10 +4,17 @@ the run-folder options."""
 from __future__ import annotations
 
 import argparse
+import functools
 import shutil
 import sys
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, ParamSpec
+
+P = ParamSpec("P")
+
+# What the training side imports and the deployment-only install (pip install uadlib) leaves out.
+TRAINING_PACKAGES = ("torch", "onnx")
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -93,3 +100,36 @@ def finish_frames_run(
     skipped = len(summary["skipped"])
     print(f"{prog}: no frame of {source} could be used ({skipped} skipped, each named above)", file=sys.stderr)
     return 2
+
+
+def missing_training_package(error: BaseException) -> str | None:
+    """The training-side package (torch, onnx) whose absence ``error`` reports, or None."""
+    if not isinstance(error, ModuleNotFoundError):
+        return None
+    root = (error.name or "").split(".")[0]
+    return root if root in TRAINING_PACKAGES else None
+
+
+def needs_training_packages(prog: str) -> Callable[[Callable[P, int]], Callable[P, int]]:
+    """Decorate a command's ``main``: on an install without torch or onnx (the companion-computer install,
+    docs/deployment.md) the command says in one line what to install and exits with status 2."""
+
+    def wrap(main: Callable[P, int]) -> Callable[P, int]:
+        @functools.wraps(main)
+        def run(*args: P.args, **kwargs: P.kwargs) -> int:
+            try:
+                return main(*args, **kwargs)
+            except ModuleNotFoundError as e:
+                package = missing_training_package(e)
+                if package is None:
+                    raise
+                print(
+                    f"{prog}: needs {package}, which this install leaves out (the deployment side only): "
+                    'pip install "uadlib[train]" (see docs/deployment.md)',
+                    file=sys.stderr,
+                )
+                return 2
+
+        return run
+
+    return wrap

@@ -1,20 +1,22 @@
 """uad-avoid: paper 000's visual obstacle avoidance on stereo frames, one flight command per frame.
 
     uad-avoid LEFT RIGHT --model X.onnx --calib C.yaml     two images, two videos or two folders
+    uad-avoid SRC [SRC2] --model X.onnx --calib C.yaml     a live side-by-side stream, or two live sources
     uad-avoid --sim --model X.onnx [--seed 0]              a closed-loop flight through a simulated course
+    uad-avoid --config avoid.yaml [--print-config]         every setting of the run from one file
 
 Each frame is rectified, ranged by SGBM, detected by the exported model (onnxruntime, no torch),
 ranged per obstacle by Algorithm 2 and decided by Algorithm 1. One JSON command per frame goes to
-stdout; runs/avoid/NAME gets commands.jsonl, the overlays (or a video) and summary.json. With
-``--sim`` the commands fly the simulated drone, and the summary adds collisions, path completion and
-clearance; ``--truth`` flies it with the ground-truth detector stand-in instead of a model (the flight
-is the library's :func:`uadlib.sim.flight.run.fly_course`).
+stdout; runs/avoid/NAME gets commands.jsonl, the overlays (or a video), summary.json and config.yaml
+(the effective settings). With ``--sim`` the commands fly the simulated drone, and the summary adds
+collisions, path completion and clearance; ``--truth`` flies it with the ground-truth detector
+stand-in instead of a model (the flight is the library's :func:`uadlib.sim.flight.run.fly_course`).
+``--mavlink CONNECTION`` also sends every command to an autopilot (uadlib.vehicle.MavlinkVehicle).
 """
 
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import sys
 import time
@@ -43,8 +45,10 @@ def _kind(text: str) -> tuple[str, str]:
 
 def build_parser() -> argparse.ArgumentParser:
     ap = OneLineParser(prog=PROG, description=__doc__.splitlines()[0])
-    ap.add_argument("left", nargs="?", help="left image, video or folder of images")
-    ap.add_argument("right", nargs="?", help="right image, video or folder of images")
+    ap.add_argument("left", nargs="?", help="left image, video or folder; or a live source (side-by-side alone)")
+    ap.add_argument("right", nargs="?", help="right image, video or folder; or a second live source")
+    ap.add_argument("--config", help="settings file (YAML: camera, detector, planner, sgbm, vehicle; docs/avoid.md)")
+    ap.add_argument("--print-config", action="store_true", help="write the effective settings (YAML) and exit")
     ap.add_argument("--model", help="ONNX detector exported by uad-export")
     ap.add_argument("--calib", help="stereo calibration file (YAML/JSON written by uadlib.stereo.save_calibration)")
     ap.add_argument("--sim", action="store_true", help="fly a simulated course in closed loop instead of reading files")
@@ -52,8 +56,10 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--seed", type=non_negative_int, default=0, help="--sim: course seed (default 0)")
     ap.add_argument("--save-frames", action="store_true", help="--sim: also write the rendered pairs and calib.yaml")
     ap.add_argument("--max-steps", type=positive_int, default=None, help="--sim: end the flight after this many frames")
-    ap.add_argument("--conf", type=unit_interval, default=0.25, help="detection confidence threshold (default 0.25)")
-    ap.add_argument("--iou", type=unit_interval, default=0.7, help="NMS IoU threshold (default 0.7)")
+    ap.add_argument("--max-frames", type=positive_int, default=None, help="stop after this many frames")
+    ap.add_argument("--mode", choices=("robust", "paper"), default=None, help="Algorithm 1's mode (default robust)")
+    ap.add_argument("--conf", type=unit_interval, default=None, help="detection confidence threshold (default 0.25)")
+    ap.add_argument("--iou", type=unit_interval, default=None, help="NMS IoU threshold (default 0.7)")
     ap.add_argument("--threads", type=positive_int, default=None, help="onnxruntime intra-op threads")
     ap.add_argument(
         "--kind",
@@ -63,6 +69,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="CLASS=KIND",
         help="map a class name to an obstacle kind of Algorithm 2 (pole, tree, person, car); repeatable",
     )
+    ap.add_argument("--mavlink", metavar="CONNECTION", help="send each command to an autopilot (udpout:HOST:PORT ...)")
     ap.add_argument("--video", action="store_true", help="write overlay.mp4 instead of one overlay image per frame")
     ap.add_argument("--no-draw", action="store_true", help="write no overlays")
     add_run_folder_arguments(ap, "runs/avoid")
@@ -70,19 +77,30 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
-def _config(args):
-    from uadlib.avoid import AvoidanceConfig
+def _settings(args):
+    """The settings file (or the defaults) with the command line's values on top."""
+    from uadlib.avoid.settings import load_avoid_settings, replace_section
 
-    config = AvoidanceConfig()
-    if args.kind:
-        config = dataclasses.replace(config, class_kinds={**config.class_kinds, **dict(args.kind)})
-    return config
+    settings = load_avoid_settings(args.config)
+    settings = replace_section(settings, "camera", left=args.left, right=args.right, calib=args.calib)
+    settings = replace_section(settings, "detector", model=args.model, conf=args.conf, iou=args.iou)
+    settings = replace_section(settings, "detector", threads=args.threads)
+    kinds = {**settings.planner.class_kinds, **dict(args.kind)} if args.kind else None
+    settings = replace_section(settings, "planner", mode=args.mode, class_kinds=kinds)
+    return replace_section(settings, "vehicle", mavlink=args.mavlink)
 
 
-def _detector(args):
+def _detector(settings):
     from uadlib.runtime import Detector
 
-    return Detector(args.model, conf=args.conf, iou=args.iou, threads=args.threads)
+    d = settings.detector
+    return Detector(d.model, conf=d.conf, iou=d.iou, threads=d.threads)
+
+
+def _warn(message: str) -> None:
+    from tqdm import tqdm
+
+    tqdm.write(f"{PROG}: warning: {message}", file=sys.stderr)
 
 
 def _emit(record: dict, quiet: bool) -> None:
@@ -90,50 +108,86 @@ def _emit(record: dict, quiet: bool) -> None:
         print(json.dumps({"frame": record["frame"], **record["command"]}), flush=True)
 
 
-def _load_files(args):
-    """The stereo pairs and the pipeline for LEFT RIGHT; a bad input fails here, before a run folder is made."""
+def _is_live(settings) -> bool:
+    from uadlib.runtime.live import is_live_source
+
+    return is_live_source(settings.camera.left)
+
+
+def _load_files(args, settings):
+    """The stereo pairs and the pipeline; a bad input fails here, before a run folder is made."""
     from uadlib.avoid.pipeline import AvoidancePipeline
     from uadlib.avoid.sources import stereo_pairs
     from uadlib.stereo import load_calibration
 
-    pairs = stereo_pairs(args.left, args.right)  # a bad input fails before the model loads
-    calibration = load_calibration(args.calib)
-    return pairs, AvoidancePipeline(_detector(args), calibration, _config(args))
+    camera = settings.camera
+    if _is_live(settings):
+        calibration = load_calibration(camera.calib)
+        from uadlib.runtime.live import open_live_stereo
+
+        pairs = open_live_stereo(camera.left, camera.right, tolerance_s=camera.pair_tolerance_s, on_event=_warn)
+        try:
+            pairs.wait_first(camera.first_frame_timeout_s)
+            pipeline = AvoidancePipeline(
+                _detector(settings), calibration, settings.planner, sgbm=settings.sgbm.config(calibration)
+            )
+        except BaseException:
+            pairs.close()
+            raise
+        return pairs, pipeline
+    pairs = stereo_pairs(camera.left, camera.right)  # a bad input fails before the model loads
+    calibration = load_calibration(camera.calib)
+    sgbm = settings.sgbm.config(calibration)
+    return pairs, AvoidancePipeline(_detector(settings), calibration, settings.planner, sgbm=sgbm)
 
 
-def _run_files(args, pairs, pipeline, save_dir: Path) -> dict:
+def _live_fields(pair) -> dict | None:
+    if not hasattr(pair, "capture_time"):
+        return None
+    return {"seq": pair.seq, "capture_time": pair.capture_time, "skew_s": pair.skew_s}
+
+
+def _run_files(args, settings, pairs, pipeline, save_dir: Path, vehicle) -> dict:
     from tqdm import tqdm
 
     from uadlib.avoid.record import AvoidRecorder
     from uadlib.avoid.sources import count_pairs
 
-    total = count_pairs(args.left, args.right)
+    live = _is_live(settings)
+    total = None if live else count_pairs(settings.camera.left, settings.camera.right)
     recorder = AvoidRecorder(save_dir, draw=not args.no_draw, video=args.video)
     start = time.perf_counter()
     try:
         for pair in tqdm(pairs, total=total, desc=PROG, unit="frame", disable=args.quiet, file=sys.stderr):
             if pair.left is None or pair.right is None:
                 recorder.skip(pair.name, pair.problem)
-                tqdm.write(f"{PROG}: warning: skipped {pair.name}: {pair.problem}", file=sys.stderr)
+                _warn(f"skipped {pair.name}: {pair.problem}")
                 continue
             if pair.fps:
                 recorder.fps = pair.fps
-            _emit(recorder.write(pair.name, pipeline(pair.left, pair.right)), args.quiet)
+            outcome = pipeline(pair.left, pair.right)
+            if vehicle is not None:
+                vehicle.send(outcome.command)
+            _emit(recorder.write(pair.name, outcome, _live_fields(pair)), args.quiet)
+            if args.max_frames and recorder.frames >= args.max_frames:
+                break
     finally:
-        summary = recorder.close(seconds=round(time.perf_counter() - start, 2), model=str(args.model))
+        if live:
+            pairs.close()
+        summary = recorder.close(seconds=round(time.perf_counter() - start, 2), model=str(settings.detector.model))
     return summary
 
 
-def _fly(args, save_dir: Path, detector) -> dict:
+def _fly(args, settings, save_dir: Path, detector) -> dict:
     """``--sim``: :func:`uadlib.sim.flight.run.fly_course` with the parsed options; returns the run's summary."""
     from uadlib.sim.flight.run import fly_course
 
     flight = fly_course(
-        None if args.truth else args.model,
+        None if args.truth else settings.detector.model,
         save_dir,
         args.seed,
         detector=detector,
-        config=_config(args),
+        config=settings.planner,
         max_steps=args.max_steps,
         draw=not args.no_draw,
         video=args.video,
@@ -143,47 +197,98 @@ def _fly(args, save_dir: Path, detector) -> dict:
     return flight.summary
 
 
-def _check(args, ap: argparse.ArgumentParser) -> None:
+def _check(args, settings, ap: argparse.ArgumentParser) -> None:
+    camera, model = settings.camera, settings.detector.model
     if args.sim:
         if args.left or args.right or args.calib:
             ap.error("--sim renders its own stereo frames: give no LEFT/RIGHT and no --calib")
-        if not args.truth and not args.model:
+        if not args.truth and not model:
             ap.error("--sim needs --model X.onnx (or --truth for the ground-truth detector)")
         if args.truth and args.model:
             ap.error("give --model or --truth, not both")
+        if settings.vehicle.mavlink:
+            ap.error("--sim flies the simulated drone: give no --mavlink (nor vehicle.mavlink)")
+        if args.max_frames:
+            ap.error("--sim ends its flight with --max-steps, not --max-frames")
         return
     for flag, given in (("--truth", args.truth), ("--save-frames", args.save_frames), ("--max-steps", args.max_steps)):
         if given:
             ap.error(f"{flag} applies to --sim only")
-    if not (args.left and args.right):
-        ap.error("give LEFT and RIGHT (two images, two videos or two folders), or --sim")
-    if not args.model or not args.calib:
-        ap.error("files need --model X.onnx and --calib C.yaml")
+    if not (camera.left and (camera.right or _is_live(settings))):
+        ap.error("give LEFT and RIGHT (two images, two videos, two folders or two live sources), a side-by-side "
+                 "live source, or --sim")  # fmt: skip
+    if not model or not camera.calib:
+        ap.error("stereo frames need --model X.onnx and --calib C.yaml")
+
+
+def _open_vehicle(settings):
+    """The MAVLink link when one is asked for (waits for the vehicle's heartbeat, bounded), else None."""
+    vehicle_settings = settings.vehicle
+    if not vehicle_settings.mavlink:
+        return None
+    vehicle = vehicle_settings.open(on_event=_warn)
+    if vehicle_settings.link_wait_s and not vehicle.wait_link(timeout=vehicle_settings.link_wait_s):
+        _warn(f"no vehicle heartbeat on {vehicle_settings.mavlink} yet; setpoints start when it comes")
+    return vehicle
+
+
+def _keep_settings(settings, save_dir: Path) -> None:
+    from uadlib.core.settings import dump_settings
+
+    (save_dir / "config.yaml").write_text(dump_settings(settings), encoding="utf-8")
+
+
+def _run(args, settings) -> tuple[dict, Path, bool]:
+    vehicle = None
+    try:
+        if args.sim:
+            detector = None if args.truth else _detector(settings)  # a bad model fails before a run folder is made
+            save_dir, created = make_run_folder(args)
+            _keep_settings(settings, save_dir)
+            return _fly(args, settings, save_dir, detector), save_dir, created
+        pairs, pipeline = _load_files(args, settings)
+        try:
+            vehicle = _open_vehicle(settings)
+            save_dir, created = make_run_folder(args)
+            _keep_settings(settings, save_dir)
+        except BaseException:
+            if _is_live(settings):
+                pairs.close()
+            raise
+        return _run_files(args, settings, pairs, pipeline, save_dir, vehicle), save_dir, created
+    finally:
+        if vehicle is not None:
+            vehicle.close()
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = build_parser()
     args = ap.parse_args(argv)
-    _check(args, ap)
-    from uadlib.runtime import RuntimeInputError
-    from uadlib.stereo import CalibrationFileError
+    from uadlib.core.settings import SettingsError, dump_settings
 
     try:
-        if args.sim:
-            detector = None if args.truth else _detector(args)  # a bad model fails before a run folder is made
-            save_dir, created = make_run_folder(args)
-            summary = _fly(args, save_dir, detector)
-        else:
-            pairs, pipeline = _load_files(args)
-            save_dir, created = make_run_folder(args)
-            summary = _run_files(args, pairs, pipeline, save_dir)
-    except (RuntimeInputError, CalibrationFileError, FileNotFoundError) as e:
+        settings = _settings(args)
+    except SettingsError as e:
+        print(f"{PROG}: {one_line(e)}", file=sys.stderr)
+        return 2
+    if args.print_config:
+        print(dump_settings(settings), end="")
+        return 0
+    _check(args, settings, ap)
+    from uadlib.runtime import RuntimeInputError
+    from uadlib.stereo import CalibrationFileError
+    from uadlib.vehicle import MavlinkUnavailable
+
+    try:
+        summary, save_dir, created = _run(args, settings)
+    except (RuntimeInputError, CalibrationFileError, FileNotFoundError, MavlinkUnavailable) as e:
         print(f"{PROG}: {one_line(e)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print(f"{PROG}: interrupted", file=sys.stderr)
+        print(f"{PROG}: interrupted; the records written so far are closed", file=sys.stderr)
         return 130
-    source = "the simulated flight" if args.sim else f"{args.left} / {args.right}"
+    camera = settings.camera
+    source = "the simulated flight" if args.sim else f"{camera.left} / {camera.right or '(side by side)'}"
     return finish_frames_run(PROG, summary, format_summary(summary), save_dir, created, source)
 
 

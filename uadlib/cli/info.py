@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from uadlib.cli.args import OneLineParser, positive_int
+from uadlib.cli.args import OneLineParser, needs_training_packages, positive_int
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -18,6 +18,7 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+@needs_training_packages("uad-info")
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
 

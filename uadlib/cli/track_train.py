@@ -14,7 +14,13 @@ from __future__ import annotations
 import argparse
 import sys
 
-from uadlib.cli.args import OneLineParser, add_run_folder_arguments, non_negative_int, positive_int
+from uadlib.cli.args import (
+    OneLineParser,
+    add_run_folder_arguments,
+    needs_training_packages,
+    non_negative_int,
+    positive_int,
+)
 
 PROG = "uad-track-train"
 
@@ -77,6 +83,7 @@ def _main(args) -> int:
     return 0
 
 
+@needs_training_packages(PROG)
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from uadlib.core.files import RunDirLocked

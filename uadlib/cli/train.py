@@ -14,7 +14,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from uadlib.cli.args import OneLineParser, one_line
+from uadlib.cli.args import OneLineParser, needs_training_packages, one_line
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -34,6 +34,7 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+@needs_training_packages("uad-train")
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     ns = parser.parse_args(argv)
@@ -45,8 +46,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error(f"expected key=value overrides after the recipe, got {stray}")
     # lazy: uadlib.engine imports torch and the models; --help and usage errors must not wait for them
     from uadlib.data.dataset_yaml import DatasetYAMLError
-    from uadlib.engine.config import DEFAULTS, TrainConfigError, dump_config, parse_overrides
     from uadlib.engine.callbacks import CallbackError
+    from uadlib.engine.config import DEFAULTS, TrainConfigError, dump_config, parse_overrides
     from uadlib.engine.guard import NonFiniteLossError
     from uadlib.engine.trainer import Trainer
     from uadlib.models.builder import ConfigError

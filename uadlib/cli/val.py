@@ -11,7 +11,7 @@ import argparse
 import sys
 from typing import TYPE_CHECKING
 
-from uadlib.cli.args import OneLineParser, non_negative_int, positive_int, unit_interval
+from uadlib.cli.args import OneLineParser, needs_training_packages, non_negative_int, positive_int, unit_interval
 
 if TYPE_CHECKING:
     from uadlib.engine.run_results import ValResults
@@ -85,6 +85,7 @@ def _check_args(args: argparse.Namespace) -> str | None:
     return None
 
 
+@needs_training_packages("uad-val")
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     problem = _check_args(args)
