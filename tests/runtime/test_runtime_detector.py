@@ -3,18 +3,21 @@
 from __future__ import annotations
 
 import dataclasses
+import importlib
 
 import numpy as np
 import onnx
 import pytest
 import torch
 
-import uadlib.data.augment as augment
 from uadlib.core.boxes import xywhr2corners
 from uadlib.engine.validator import _unletterbox
 from uadlib.ops import non_max_suppression, non_max_suppression_obb
 from uadlib.runtime import Detection, Detector, ImageResult, OrientedDetection, RuntimeInputError
 from uadlib.runtime.preprocess import letterbox_to
+
+# the module itself: the package binds the name "letterbox" to the function
+augment = importlib.import_module("uadlib.data.augment.letterbox")
 
 IMGSZ = 160  # the test models' input size (conftest)
 NAMES = ["pole", "tree", "car"]  # their classes

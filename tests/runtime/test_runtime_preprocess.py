@@ -2,14 +2,18 @@
 
 from __future__ import annotations
 
+import importlib
+
 import numpy as np
 import pytest
 import torch
 
 import uadlib.core.letterbox as core_lb
-import uadlib.data.augment as augment
 from uadlib.engine.validator import _unletterbox
 from uadlib.runtime.preprocess import letterbox_to, to_input, unletterbox_points, unletterbox_xywhr, unletterbox_xyxy
+
+# the module itself: the package binds the name "letterbox" to the function
+augment = importlib.import_module("uadlib.data.augment.letterbox")
 
 
 def test_data_augment_reexports_the_core_letterbox():

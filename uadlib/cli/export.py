@@ -4,6 +4,8 @@ uad-export runs/train/exp/weights/best.pt                     # -> runs/train/ex
 uad-export uad-yolov8-v4.yaml --imgsz 480 640 --out v4.onnx   # the landing camera's 640x480 (h w)
 uad-export best.pt --half                                     # fp16 -> best-fp16.onnx
 uad-export best.pt --int8 --calib configs/data/synth-uad.yaml --calib-images 64
+uad-export best.pt --format openvino                          # best.onnx, then best.xml + best.bin (OpenVINO IR)
+uad-export best.pt --measure-precision                        # + bf16 / int8 mAP50 against fp32 in the metadata
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ import sys
 import warnings
 from collections.abc import Sequence
 
-from uadlib.cli.args import OneLineParser, positive_int
+from uadlib.cli.args import OneLineParser, needs_training_packages, positive_int
 
 PROG = "uad-export"
 
@@ -57,6 +59,20 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument(
         "--calib-images", type=positive_int, default=64, metavar="N", help="calibration images (default 64)"
     )
+    ap.add_argument(
+        "--format",
+        choices=("onnx", "openvino"),
+        default="onnx",
+        help="onnx (default), or openvino: the verified ONNX file, then its OpenVINO IR beside it (NAME.xml + "
+        "NAME.bin, the same metadata, verified against onnxruntime); needs pip install 'uadlib[openvino]'",
+    )
+    ap.add_argument(
+        "--measure-precision",
+        action="store_true",
+        help="evaluate bf16 (OpenVINO) and the int8 export beside the fp32 one against fp32 on the validation "
+        "split and record the mAP50s in the files (docs/backends.md)",
+    )
+    ap.add_argument("--data", metavar="DATA.yaml", default=None, help="--measure-precision: default the checkpoint's")
     ap.add_argument(
         "--out",
         metavar="PATH",
@@ -113,6 +129,7 @@ def _one_line(e: Exception) -> str:
     return " ".join(str(e).split()) or type(e).__name__
 
 
+@needs_training_packages(PROG)
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -120,6 +137,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.int8 and not args.calib:
         print(f"{PROG}: --int8 needs calibration images: add --calib DATA.yaml", file=sys.stderr)
         return 2
+    if args.format == "openvino":
+        import importlib.util
+
+        if importlib.util.find_spec("openvino") is None:
+            print(f"{PROG}: --format openvino needs openvino: pip install 'uadlib[openvino]'", file=sys.stderr)
+            return 2
     from uadlib.export import ExportError, VerificationError, export_detector_report
 
     try:
@@ -148,6 +171,58 @@ def main(argv: Sequence[str] | None = None) -> int:
     for note in report.warnings:
         print(f"{PROG}: warning: {note}", file=sys.stderr)
     print("\n".join(_summary(report, args.threads)))
+    if args.measure_precision:  # before the IR, which copies the records with the rest of the metadata
+        rc = _measure(report, args.data)
+        if rc:
+            return rc
+    if args.format == "openvino":
+        return _openvino(report.path)
+    return 0
+
+
+def _measure(report, data) -> int:
+    """measure_precisions on the fp32 export (this file, or the one beside an int8 export) and its int8 sibling."""
+    import importlib.util
+
+    from uadlib.export.precision import measure_precisions, summary
+
+    path, precision = report.path, report.metadata["precision"]
+    if precision == "fp16":
+        print(f"{PROG}: --measure-precision measures the fp32 and int8 exports, not fp16", file=sys.stderr)
+        return 2
+    fp32 = path.with_name(path.name.replace("-int8.onnx", ".onnx")) if precision == "int8" else path
+    int8 = path if precision == "int8" else path.with_name(f"{path.stem}-int8.onnx")
+    if not fp32.is_file() or fp32 == int8:
+        print(f"{PROG}: --measure-precision needs the fp32 export {fp32.name} beside {path.name}", file=sys.stderr)
+        return 2
+    wanted = (("bf16",) if importlib.util.find_spec("openvino") else ()) + (("int8",) if int8.is_file() else ())
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            records = measure_precisions(fp32, data, precisions=wanted, int8_path=int8 if int8.is_file() else None)
+    except (ValueError, FileNotFoundError, KeyError) as e:
+        print(f"{PROG}: --measure-precision: {_one_line(e)}", file=sys.stderr)
+        return 2
+    print("  precision checks (recorded in the metadata as precision_checks):")
+    print("\n".join(f"    {line}" for line in summary(records)))
+    return 0
+
+
+def _openvino(onnx_path) -> int:
+    """The IR of the verified ONNX file beside it, verified against onnxruntime; its summary lines."""
+    from uadlib.export.openvino import export_openvino
+    from uadlib.export.verify import VerificationError
+
+    try:
+        xml, record = export_openvino(onnx_path)
+    except VerificationError as e:
+        print(f"{PROG}: OpenVINO IR verification failed: {_one_line(e)}", file=sys.stderr)
+        return 1
+    rel = ", ".join(f"{k} {v:.2g}" for k, v in record["relative_error"].items())
+    bound = f" (bound {record['tolerance']:g})" if "tolerance" in record else ""
+    print(f"  OpenVINO IR {xml} (+ {xml.with_suffix('.bin').name}), OpenVINO {record['openvino'].split('-')[0]}")
+    print(f"  verified: OpenVINO vs onnxruntime on the probe batch: relative error {rel}{bound}")
+    print(f"saved to {xml}")
     return 0
 
 

@@ -1,7 +1,8 @@
-"""uad-predict SOURCE --model X.onnx|X.pt: detect objects in images, folders, glob patterns or videos.
+"""uad-predict SOURCE --model X.onnx|X.xml|X.pt: detect objects in images, folders, glob patterns or videos.
 
-An ``.onnx`` model runs through onnxruntime with no torch import (``uadlib.runtime``); a ``.pt``
-checkpoint runs through torch (``uadlib.models.predictor``). Both give the same outputs: drawn
+An ``.onnx`` model (or an OpenVINO IR ``.xml``) runs through onnxruntime or OpenVINO with no torch import
+(``uadlib.runtime``; ``--backend``, ``--precision``); a ``.pt`` checkpoint runs through torch
+(``uadlib.models.predictor``). Both give the same outputs: drawn
 images/videos, YOLO-format labels and optionally predictions.json, in runs/predict/NAME.
 """
 
@@ -27,8 +28,16 @@ def _classes(text: str) -> list[int]:
 
 def build_parser() -> argparse.ArgumentParser:
     ap = OneLineParser(prog=PROG, description=__doc__.splitlines()[0])
-    ap.add_argument("source", help="an image, a folder of images/videos, a glob pattern ('imgs/*.jpg') or a video")
-    ap.add_argument("--model", required=True, help="ONNX file exported by uadlib (.onnx) or uadlib checkpoint (.pt)")
+    ap.add_argument(
+        "source",
+        help="an image, a folder, a glob pattern ('imgs/*.jpg'), a video, or a live source (camera index, "
+        "stream URL, GStreamer pipeline; docs/live.md)",
+    )
+    ap.add_argument(
+        "--model",
+        required=True,
+        help="ONNX file exported by uadlib (.onnx), its OpenVINO IR (.xml) or a uadlib checkpoint (.pt)",
+    )
     ap.add_argument("--conf", type=unit_interval, default=0.25, help="confidence threshold (default 0.25)")
     ap.add_argument("--iou", type=unit_interval, default=0.7, help="NMS IoU threshold (default 0.7)")
     ap.add_argument(
@@ -38,8 +47,10 @@ def build_parser() -> argparse.ArgumentParser:
         help=".pt: square input size (default: the training size); .onnx: must equal the exported size",
     )
     ap.add_argument("--device", default="cpu", help="cpu, cuda or cuda:N (default cpu)")
+    add_backend_arguments(ap)
     ap.add_argument("--threads", type=positive_int, default=None, help="intra-op threads (default: the runtime's)")
     ap.add_argument("--batch", type=positive_int, default=8, help="images per model call for dynamic-batch models")
+    ap.add_argument("--max-frames", type=positive_int, default=None, help="live source: stop after this many frames")
     ap.add_argument("--max-det", type=positive_int, default=300, help="detections kept per image (default 300)")
     ap.add_argument("--classes", type=_classes, nargs="+", default=None, metavar="ID", help="keep only these class ids")
     ap.add_argument("--agnostic", action="store_true", help="class-agnostic NMS")
@@ -55,6 +66,24 @@ def build_parser() -> argparse.ArgumentParser:
     add_run_folder_arguments(ap, "runs/predict")
     ap.add_argument("--quiet", action="store_true", help="no progress bar")
     return ap
+
+
+def add_backend_arguments(ap: argparse.ArgumentParser) -> None:
+    """``--backend`` and ``--precision`` of an exported model (.onnx / .xml), as :class:`uadlib.runtime.Detector`
+    takes them."""
+    ap.add_argument(
+        "--backend",
+        choices=("auto", "onnxruntime", "openvino"),
+        default="auto",
+        help=".onnx/.xml: the engine (default auto: see docs/backends.md; openvino needs uadlib[openvino])",
+    )
+    ap.add_argument(
+        "--precision",
+        choices=("auto", "fp32", "bf16", "int8"),
+        default="auto",
+        help=".onnx/.xml: fp32, bf16 (OpenVINO) or int8 (the int8 export); bf16/int8 need the file's accuracy "
+        "record (default auto: the fastest one vouched for)",
+    )
 
 
 def _onnx_providers(device: str):
@@ -84,17 +113,21 @@ def build_detector(args):
         max_det=args.max_det,
         batch=args.batch,
     )
-    if model.suffix.lower() == ".onnx":
+    exported = model.suffix.lower() in (".onnx", ".xml")
+    if not exported and (args.backend, args.precision) != ("auto", "auto"):
+        raise RuntimeInputError(f"--backend/--precision apply to an exported model (.onnx, .xml), not {model.name}")
+    if exported:
         from uadlib.runtime import Detector
 
-        return Detector(model, providers=_onnx_providers(args.device), **common)
+        providers = _onnx_providers(args.device)
+        return Detector(model, providers=providers, backend=args.backend, precision=args.precision, **common)
     if model.suffix.lower() == ".pt":
         if not model.is_file():
             raise RuntimeInputError(f"{model}: no such model file")
         from uadlib.models.predictor import TorchDetector
 
         return TorchDetector(model, device=args.device, **common)
-    raise RuntimeInputError(f"--model {model}: expected a .onnx file or a .pt checkpoint")
+    raise RuntimeInputError(f"--model {model}: expected a .onnx file or a .pt checkpoint (or an OpenVINO IR .xml)")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -109,14 +142,21 @@ def main(argv: list[str] | None = None) -> int:
 
         tqdm.write(f"{PROG}: warning: {message}", file=sys.stderr)
 
+    live = None
     try:
-        resolve_source(args.source)  # a bad source fails before the model loads
+        live = _open_live(args.source, warn)  # a live source must deliver a first frame
+        if live is None:
+            resolve_source(args.source)  # a bad source fails before the model loads
         with warnings.catch_warnings(record=True) as caught:  # e.g. imgsz rounded up to the stride
             warnings.simplefilter("always")
             detector = build_detector(args)
         for w in caught:
             warn(str(w.message))
+        if hasattr(detector, "describe") and not args.quiet:
+            print(f"{PROG}: {detector.describe()}", file=sys.stderr)
         save_dir = increment_path(Path(args.project) / args.name, exist_ok=args.exist_ok)
+        if live is not None:
+            return _finish_live(args, detector, live, save_dir, warn)
         summary = predict_source(
             detector,
             args.source,
@@ -134,6 +174,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=sys.stderr)
         return 130
+    finally:
+        if live is not None:
+            live.close()
     print(summary)
     if summary.frames == 0:
         if save_dir.is_dir() and not any(save_dir.iterdir()):
@@ -141,6 +184,48 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{PROG}: none of the {len(summary.skipped)} images could be read", file=sys.stderr)
         return 2
     print(f"Results saved to {save_dir}")
+    return 0
+
+
+def _open_live(source: str, warn):
+    """A started :class:`uadlib.runtime.live.LiveSource` for a camera, stream or pipeline (None for files)."""
+    from uadlib.runtime.live import LiveSource, is_live_source
+
+    if not is_live_source(source):
+        return None
+    live = LiveSource(source, on_event=warn)
+    try:
+        live.wait_first(10)
+    except BaseException:
+        live.close()
+        raise
+    return live
+
+
+def _finish_live(args, detector, live, save_dir: Path, warn) -> int:
+    """Predict on the live source until it ends, ``--max-frames`` or Ctrl-C (exit 130); records closed."""
+    from uadlib.runtime.live import predict_live
+
+    summary, stats = predict_live(
+        detector,
+        live,
+        save_dir,
+        save_txt=args.save_txt,
+        save_conf=args.save_conf,
+        save_json=args.save_json,
+        draw=not args.no_draw,
+        max_frames=args.max_frames,
+        warn=warn,
+    )
+    print(summary)
+    print(f"{stats['source']}: {stats['dropped']} frames dropped for newer ones, {stats['reconnects']} reconnects")
+    print(f"Results saved to {save_dir}")
+    if stats["interrupted"]:
+        print(f"{PROG}: interrupted; the records written so far are closed", file=sys.stderr)
+        return 130
+    if summary.frames == 0:
+        print(f"{PROG}: {stats['source']} gave no frame ({stats['gave_up'] or 'ended'})", file=sys.stderr)
+        return 2
     return 0
 
 

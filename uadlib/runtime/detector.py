@@ -1,4 +1,4 @@
-"""An exported detector run by onnxruntime: ``Detector(path)(image) -> detections``, no torch."""
+"""An exported detector run by onnxruntime or OpenVINO: ``Detector(path)(image) -> detections``, no torch."""
 
 from __future__ import annotations
 
@@ -8,52 +8,26 @@ from pathlib import Path
 
 import numpy as np
 
-from uadlib.runtime.base import DetectorBase, positive_int
+from uadlib.runtime.backends import Backend, is_ir, load_backend, openvino_installed
+from uadlib.runtime.backends.choice import Choice, check_names, choose
+from uadlib.runtime.backends.cpu import cpu_info
+from uadlib.runtime.base import DetectorBase
 from uadlib.runtime.decode import TASKS, OutputLayout, end2end_detections, infer_layout, to_canonical
 from uadlib.runtime.errors import RuntimeInputError
 from uadlib.runtime.metadata import normalize_names, parse_imgsz, parse_metadata
 from uadlib.runtime.nms import non_max_suppression, non_max_suppression_obb
 
-_INPUT_TYPES = {"tensor(float)": np.float32, "tensor(float16)": np.float16}
-
-
-def _first_line(e: Exception, limit: int = 160) -> str:
-    text = (str(e).strip().splitlines() or [""])[0]
-    return f"{type(e).__name__}: {text[:limit]}{'...' if len(text) > limit else ''}"
-
-
-def _session(path: Path, threads: int | None, providers):
-    import onnxruntime as ort  # here, not at the top: `import uadlib.runtime` (NMS, results) stays light
-
-    if not path.is_file():
-        raise RuntimeInputError(f"{path}: no such model file" if not path.exists() else f"{path}: not a file")
-    options = ort.SessionOptions()
-    options.log_severity_level = 3  # errors only; onnxruntime's warnings are not the user's problem
-    if threads is not None:
-        options.intra_op_num_threads = positive_int(threads, "threads")
-        options.inter_op_num_threads = 1
-    providers = list(providers) if providers else ["CPUExecutionProvider"]
-    available = ort.get_available_providers()
-    missing = [p for p in providers if (p[0] if isinstance(p, (tuple, list)) else p) not in available]
-    if missing:
-        raise RuntimeInputError(
-            f"providers {missing} are not available in this onnxruntime (available: {', '.join(available)})"
-        )
-    try:
-        return ort.InferenceSession(str(path), sess_options=options, providers=providers)
-    except Exception as e:  # onnxruntime raises its own types for foreign or broken files
-        raise RuntimeInputError(f"{path}: not an ONNX model onnxruntime can load ({_first_line(e)})") from None
-
 
 class Detector(DetectorBase):
-    """A detector exported to ONNX, run with onnxruntime on numpy arrays.
+    """A detector exported to ONNX (or OpenVINO IR), run with onnxruntime or OpenVINO on numpy arrays.
 
     ``Detector(path)(bgr_image)`` returns an :class:`~uadlib.runtime.ImageResult` (a list of
     :class:`~uadlib.runtime.Detection` or :class:`~uadlib.runtime.OrientedDetection` in the
     image's pixels); a list of images gives a list of those.
 
     Args:
-        path: the ONNX file (uadlib writes class names, task, input size and strides into it).
+        path: the ONNX file, or an OpenVINO IR ``.xml`` (its ``.bin`` beside it); uadlib writes class
+            names, task, input size and strides into both.
         conf, iou: confidence and NMS IoU thresholds.
         threads: onnxruntime intra-op threads (None: onnxruntime's default, all cores).
         providers: onnxruntime execution providers (default ``["CPUExecutionProvider"]``).
@@ -63,9 +37,16 @@ class Detector(DetectorBase):
         task: ``"detect"`` or ``"obb"`` for a file without metadata (default ``"detect"``).
         classes, agnostic, multi_label, max_det, max_nms, rotated_iou, batch: see
             :class:`~uadlib.runtime.base.DetectorBase`.
+        backend: ``"onnxruntime"``, ``"openvino"`` (``pip install 'uadlib[openvino]'``) or ``"auto"``.
+        precision: ``"fp32"``, ``"bf16"`` (OpenVINO), ``"int8"`` (the calibrated int8 export) or
+            ``"auto"``: the fastest the CPU runs natively among those the file's ``precision_checks``
+            vouch for (:mod:`uadlib.runtime.backends.choice`); :meth:`describe` says what ran and why.
+        require_record: False runs an explicitly asked bf16/int8 without a passing accuracy record
+            (what :func:`uadlib.export.precision.measure_precisions` does to measure it).
     Raises:
-        RuntimeInputError: a missing or non-ONNX file, no class names, a size mismatch, an output
-            that does not fit the task and classes, or a bad setting.
+        RuntimeInputError: a missing or unreadable file, no class names, a size mismatch, an output
+            that does not fit the task and classes, a bad setting, a reduced precision without a
+            passing accuracy record, or OpenVINO asked for and not installed.
     """
 
     def __init__(
@@ -85,34 +66,94 @@ class Detector(DetectorBase):
         max_nms: int = 30000,
         rotated_iou: str = "probiou",
         batch: int = 8,
+        backend: str = "auto",
+        precision: str = "auto",
+        require_record: bool = True,
     ):
         super().__init__(conf, iou, classes, agnostic, multi_label, max_det, max_nms, rotated_iou, batch)
         self.path = Path(path)
-        self.session = _session(self.path, threads, providers)
-        self.metadata = parse_metadata(self.session.get_modelmeta().custom_metadata_map)
+        self.engine, self.choice = self._load(threads, providers, backend, precision, require_record)
+        self.session = getattr(self.engine, "session", None)  # the onnxruntime session (None in OpenVINO)
         self.names = self._resolve_names(names)
         self.task = self._resolve_task(task)
         # NMS-free files (YOLOv10) output final (B, max_det, 6) detections; their metadata says so
         self.end2end = self.metadata.get("end2end") is True
-        inputs = self.session.get_inputs()
+        inputs = self.engine.inputs
         if len(inputs) != 1 or len(inputs[0].shape) != 4:
             shapes = [tuple(i.shape) for i in inputs]
             raise RuntimeInputError(f"{self.path}: expected one (N, 3, H, W) image input, found {shapes}")
         inp = inputs[0]
-        if inp.type not in _INPUT_TYPES:
-            raise RuntimeInputError(f"{self.path}: input {inp.name!r} has type {inp.type}; expected float or float16")
+        if inp.dtype is None:
+            raise RuntimeInputError(
+                f"{self.path}: input {inp.name!r} has type {inp.type_name}; expected float or float16"
+            )
         if isinstance(inp.shape[1], int) and inp.shape[1] != 3:
             raise RuntimeInputError(f"{self.path}: input takes {inp.shape[1]} channels; only 3-channel models run")
-        self.input_name, self.input_dtype = inp.name, _INPUT_TYPES[inp.type]
+        self.input_name, self.input_dtype = inp.name, inp.dtype
         self.fixed_batch = inp.shape[0] if isinstance(inp.shape[0], int) else None
         self.imgsz = self._resolve_imgsz(inp.shape, imgsz)
         stride = self.metadata.get("stride")
         self.stride = [float(v) for v in stride] if isinstance(stride, list) else []
         self._check_classes()
-        out_shape = self.session.get_outputs()[0].shape
+        out_shape = self.engine.output_shape
         self._layout: OutputLayout | None = None
         if all(isinstance(d, int) for d in out_shape[1:]):
             self._layout = infer_layout(out_shape, self.task, self.nc, self.end2end)
+
+    # ------------------------------------------------------------------ engine and precision
+    def _load(
+        self, threads: int | None, providers, backend: str, precision: str, require_record: bool
+    ) -> tuple[Backend, Choice]:
+        """Read the file's metadata, settle the backend and precision (:func:`choose`), load the engine."""
+        check_names(backend, precision)
+        path, model, engine = self.path, None, None
+        if backend == "openvino" or is_ir(path):
+            from uadlib.runtime.backends.openvino import read_model, rt_metadata
+
+            if not openvino_installed():
+                from uadlib.runtime.backends import OPENVINO_EXTRA
+
+                raise RuntimeInputError(OPENVINO_EXTRA)
+            if not path.is_file():
+                raise RuntimeInputError(f"{path}: no such model file" if not path.exists() else f"{path}: not a file")
+            model = read_model(path)
+            raw = rt_metadata(model)
+        else:
+            engine = load_backend("onnxruntime", path, threads, "fp32", providers)
+            raw = engine.metadata
+        self.metadata = parse_metadata(raw)
+        stored = self.metadata.get("precision")
+        choice = choose(
+            backend,
+            precision,
+            stored=stored if stored in ("fp16", "int8") else "fp32",
+            records=self.metadata.get("precision_checks"),
+            ir=is_ir(path),
+            cpu=cpu_info(),
+            openvino=openvino_installed(),
+            where=str(path),
+            vouch=require_record,
+        )
+        if engine is None or choice.backend != engine.name:
+            engine = load_backend(choice.backend, path, threads, choice.hint, providers, model=model)
+        return engine, choice
+
+    @property
+    def backend(self) -> str:
+        """The engine that runs the model: ``"onnxruntime"`` or ``"openvino"``."""
+        return self.engine.name
+
+    @property
+    def precision(self) -> str:
+        """The precision chosen: ``"fp32"``, ``"bf16"``, ``"int8"`` (or ``"fp16"`` for a half file)."""
+        return self.choice.precision
+
+    def describe(self) -> str:
+        """One line: the backend and precision that run, and why (see :mod:`uadlib.runtime.backends.choice`)."""
+        line = f"{self.backend} {self.precision}: {self.choice.reason}"
+        if self.choice.hint != self.engine.precision:  # e.g. OpenVINO's bf16 hint on a CPU without bf16
+            line += f" (the engine computes at {self.engine.precision} on this CPU: {cpu_info().model})"
+        return line
 
     # ------------------------------------------------------------------ metadata
     def _resolve_names(self, names) -> list[str]:
@@ -190,7 +231,7 @@ class Detector(DetectorBase):
     def _infer(self, x: np.ndarray) -> np.ndarray:
         if x.dtype != self.input_dtype:
             x = x.astype(self.input_dtype)
-        return self.session.run(None, {self.input_name: x})[0]
+        return self.engine.run(x)
 
     def _suppress(self, raw: np.ndarray, n: int) -> list[np.ndarray]:
         if self._layout is None:
@@ -203,11 +244,12 @@ class Detector(DetectorBase):
 
     @property
     def providers(self) -> list[str]:
-        return self.session.get_providers()
+        """onnxruntime's execution providers of the session ([] in OpenVINO)."""
+        return self.session.get_providers() if self.session is not None else []
 
     def __repr__(self) -> str:
         batch = self.fixed_batch or "dynamic"
         return (
             f"Detector({str(self.path)!r}, task={self.task!r}, nc={self.nc}, imgsz={self.imgsz}, "
-            f"batch={batch}, conf={self.conf}, iou={self.iou})"
+            f"batch={batch}, conf={self.conf}, iou={self.iou}, backend={self.backend!r}, precision={self.precision!r})"
         )
