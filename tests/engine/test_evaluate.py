@@ -157,3 +157,19 @@ def test_bad_input_raises_one_line_and_leaves_no_folder(
         val(model(checkpoint, tmp_path), project=tmp_path / "runs", workers=0, plots=False, **kwargs)
     assert named in str(info.value) and len(str(info.value).splitlines()) == 1
     assert not (tmp_path / "runs").exists()
+
+
+def test_its_openvino_ir_scores_what_the_onnx_file_scores(tmp_path, onnx_file, uad_1cls):
+    pytest.importorskip("openvino")
+    from uadlib.export.openvino import export_openvino
+
+    with contextlib.redirect_stdout(io.StringIO()):
+        xml, _ = export_openvino(onnx_file, tmp_path / "model.xml")
+    ir = val(xml, uad_1cls, project=None, workers=0, plots=False, backend="openvino")
+    onnx = val(onnx_file, uad_1cls, project=None, workers=0, plots=False, backend="onnxruntime")
+    assert ir.n_images == onnx.n_images == 4
+    # every anchor of this model scores 0.5: which of the tied boxes NMS keeps may differ between the two
+    # engines' last bits, so the false-positive counts agree closely rather than exactly
+    fp_ir, fp_onnx = ir.to_dict()["confusion_matrix"][0][1], onnx.to_dict()["confusion_matrix"][0][1]
+    assert fp_onnx > 0 and abs(fp_ir - fp_onnx) <= 0.1 * fp_onnx
+    assert ir.map50_95 == pytest.approx(onnx.map50_95, abs=1e-6)

@@ -133,3 +133,21 @@ def needs_training_packages(prog: str) -> Callable[[Callable[P, int]], Callable[
         return run
 
     return wrap
+
+
+def add_backend_arguments(ap: argparse.ArgumentParser) -> None:
+    """``--backend`` and ``--precision`` of an exported model (.onnx / .xml), as :class:`uadlib.runtime.Detector`
+    takes them."""
+    ap.add_argument(
+        "--backend",
+        choices=("auto", "onnxruntime", "openvino"),
+        default="auto",
+        help=".onnx/.xml: the engine (default auto: see docs/backends.md; openvino needs uadlib[openvino])",
+    )
+    ap.add_argument(
+        "--precision",
+        choices=("auto", "fp32", "bf16", "int8"),
+        default="auto",
+        help=".onnx/.xml: fp32, bf16 (OpenVINO) or int8 (the int8 export); bf16/int8 need the file's accuracy "
+        "record (default auto: the fastest one vouched for)",
+    )

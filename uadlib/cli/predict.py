@@ -14,7 +14,7 @@ import sys
 import warnings
 from pathlib import Path
 
-from uadlib.cli.args import OneLineParser, add_run_folder_arguments, positive_int, unit_interval
+from uadlib.cli.args import OneLineParser, add_backend_arguments, add_run_folder_arguments, positive_int, unit_interval
 
 PROG = "uad-predict"
 
@@ -66,24 +66,6 @@ def build_parser() -> argparse.ArgumentParser:
     add_run_folder_arguments(ap, "runs/predict")
     ap.add_argument("--quiet", action="store_true", help="no progress bar")
     return ap
-
-
-def add_backend_arguments(ap: argparse.ArgumentParser) -> None:
-    """``--backend`` and ``--precision`` of an exported model (.onnx / .xml), as :class:`uadlib.runtime.Detector`
-    takes them."""
-    ap.add_argument(
-        "--backend",
-        choices=("auto", "onnxruntime", "openvino"),
-        default="auto",
-        help=".onnx/.xml: the engine (default auto: see docs/backends.md; openvino needs uadlib[openvino])",
-    )
-    ap.add_argument(
-        "--precision",
-        choices=("auto", "fp32", "bf16", "int8"),
-        default="auto",
-        help=".onnx/.xml: fp32, bf16 (OpenVINO) or int8 (the int8 export); bf16/int8 need the file's accuracy "
-        "record (default auto: the fastest one vouched for)",
-    )
 
 
 def _onnx_providers(device: str):

@@ -11,7 +11,14 @@ import argparse
 import sys
 from typing import TYPE_CHECKING
 
-from uadlib.cli.args import OneLineParser, needs_training_packages, non_negative_int, positive_int, unit_interval
+from uadlib.cli.args import (
+    OneLineParser,
+    add_backend_arguments,
+    needs_training_packages,
+    non_negative_int,
+    positive_int,
+    unit_interval,
+)
 
 if TYPE_CHECKING:
     from uadlib.engine.run_results import ValResults
@@ -33,7 +40,7 @@ def build_parser() -> argparse.ArgumentParser:
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    ap.add_argument("model", help="uadlib checkpoint (.pt) or ONNX file exported by uadlib (.onnx)")
+    ap.add_argument("model", help="uadlib checkpoint (.pt), or a file exported by uadlib (.onnx, OpenVINO .xml)")
     ap.add_argument(
         "--data",
         default=None,
@@ -59,6 +66,7 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--max-det", type=positive_int, default=300)
     ap.add_argument("--workers", type=non_negative_int, default=2)
     ap.add_argument("--device", default="cpu")
+    add_backend_arguments(ap)
     ap.add_argument("--project", default="runs/val", help="folder of run directories")
     ap.add_argument("--name", default="exp")
     ap.add_argument("--save-json", action="store_true", help="also write COCO-style predictions.json")
@@ -115,7 +123,9 @@ def _run(args: argparse.Namespace) -> int:
     from uadlib.engine.validator import ClassCountMismatch
 
     try:
-        inputs = resolve_inputs(args.model, args.data, args.imgsz, args.split, args.single_cls, args.device)
+        inputs = resolve_inputs(
+            args.model, args.data, args.imgsz, args.split, args.single_cls, args.device, args.backend, args.precision
+        )
     except ClassCountMismatch as e:  # the message names the data's classes
         hint = "pass --single-cls to evaluate every class as one, or a --data with the model's classes"
         print(f"uad-val: {e}; {hint}", file=sys.stderr)

@@ -59,7 +59,9 @@ class ValInputs:
         return f"{self.label} on {self.data['yaml_file']} ({self.split}, {n_images} images{single}), imgsz {self.imgsz}"
 
 
-def _load(model: Any, device: str) -> tuple[Any, str, dict, dict | None]:
+def _load(
+    model: Any, device: str, backend: str = "auto", precision: str = "auto"
+) -> tuple[Any, str, dict, dict | None]:
     """(model ready to run, its label, what it records of its training data, its training arguments)."""
     if isinstance(model, nn.Module):
         if not hasattr(model, "nc"):
@@ -68,10 +70,10 @@ def _load(model: Any, device: str) -> tuple[Any, str, dict, dict | None]:
     if not isinstance(model, str | os.PathLike):
         raise TypeError(f"val: model must be {MODEL_TYPES}, got {type(model).__name__}")
     path = os.fspath(model)
-    if path.endswith(".onnx"):
-        from uadlib.engine.onnx_backend import OnnxDetector  # lazy: onnxruntime loads only for ONNX files
+    if path.endswith((".onnx", ".xml")):  # an exported file: ONNX, or its OpenVINO IR
+        from uadlib.engine.onnx_backend import OnnxDetector  # lazy: the runtime loads only for exported files
 
-        detector = OnnxDetector(path)  # uad-export records the checkpoint's dataset in the file
+        detector = OnnxDetector(path, backend=backend, precision=precision)  # it records the checkpoint's dataset
         return detector, path, dict(detector.runtime.metadata.get("dataset") or {}), {}
     return _load_checkpoint(path, device)
 
@@ -106,6 +108,8 @@ def resolve_inputs(
     split: str = "val",
     single_cls: bool | None = None,
     device: str = "cpu",
+    backend: str = "auto",
+    precision: str = "auto",
 ) -> ValInputs:
     """Load ``model`` and pick what to evaluate it on (see :func:`val` for the defaults).
 
@@ -117,7 +121,7 @@ def resolve_inputs(
     from uadlib.engine.data_setup import eval_dataset
     from uadlib.engine.validator import ClassCountMismatch, check_class_count
 
-    loaded, label, trained, train_args = _load(model, device)
+    loaded, label, trained, train_args = _load(model, device, backend, precision)
     # a recorded relative dataset path is relative to the run folder of the file that recorded it
     base = run_folder_of(model) if isinstance(model, str | os.PathLike) else None
     d = eval_dataset(os.fspath(data) if data is not None else None, single_cls, trained, base)
@@ -165,6 +169,8 @@ def evaluate(
     protocol: str = "yolo",
     verbose: bool = False,
     progress: bool = False,
+    backend: str = "auto",
+    precision: str = "auto",
 ) -> ValResults:
     """Validate ``inputs.model`` on ``loader``; the files go to a new ``project/name`` folder (``exp2``, ``exp3``
     ... when taken; none with ``project=None``), which a failed evaluation leaves behind only if it wrote into it."""
@@ -231,6 +237,8 @@ def val(
     protocol: str = "yolo",
     verbose: bool = False,
     progress: bool = False,
+    backend: str = "auto",
+    precision: str = "auto",
 ) -> ValResults:
     """Evaluate a detector on a dataset split, as ``uad-val`` does; returns a :class:`ValResults`.
 
@@ -249,6 +257,8 @@ def val(
             ``project=None`` writes nothing.
         protocol: ``"yolo"``, ``"coco"`` or ``"both"`` (see docs/metrics.md).
         verbose: print the metrics table and the speeds; progress: a progress bar.
+        backend, precision: for an exported file, the engine and precision (``uadlib.runtime.Detector``'s;
+            bf16 and int8 only where the file's measured records vouch for them).
 
     Raises:
         ValueError: an option out of range, unusable data or model file, an empty split, or class
@@ -257,7 +267,7 @@ def val(
         TypeError: ``model`` of none of the types above.
     """
     _check_options(imgsz, split, protocol, device)
-    inputs = resolve_inputs(model, data, imgsz, split, single_cls, device)
+    inputs = resolve_inputs(model, data, imgsz, split, single_cls, device, backend, precision)
     for note in inputs.notes:
         warnings.warn(note, UserWarning, stacklevel=2)
     loader = build_loader(inputs, batch, workers)

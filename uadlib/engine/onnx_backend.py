@@ -23,8 +23,15 @@ class OnnxDetector:
     ``postprocess`` is the runtime's NMS with the validator's settings.
     """
 
-    def __init__(self, path: str | os.PathLike, providers: list[str] | None = None):
-        self.runtime = Detector(path, providers=providers)  # RuntimeInputError (a ValueError) for a bad file
+    def __init__(
+        self,
+        path: str | os.PathLike,
+        providers: list[str] | None = None,
+        backend: str = "auto",
+        precision: str = "auto",
+    ):
+        # RuntimeInputError (a ValueError) for a bad file; backend and precision as uadlib.runtime.Detector takes them
+        self.runtime = Detector(path, providers=providers, backend=backend, precision=precision)
         if "names" not in self.runtime.metadata:
             raise ValueError(f"{path}: ONNX file lacks uadlib detector metadata; export it with uad-export")
         self.path = str(path)
