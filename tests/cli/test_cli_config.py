@@ -211,3 +211,17 @@ def test_the_run_folder_keeps_the_settings(model, pair, tmp_path, capsys):
     assert rc == 0, capsys.readouterr().err
     kept_track = read_settings(TrackSettings, tmp_path / "t" / "config.yaml")
     assert kept_track == read_settings(TrackSettings, config) and kept_track.sap.lost_after == 2
+
+
+def test_the_detector_backend_and_precision_are_checked_where_they_are_read(tmp_path):
+    from uadlib.avoid.settings import load_avoid_settings
+    from uadlib.core.settings import SettingsError
+
+    good = tmp_path / "good.yaml"
+    good.write_text("detector:\n  backend: openvino\n  precision: fp32\n")
+    d = load_avoid_settings(good).detector
+    assert (d.backend, d.precision) == ("openvino", "fp32")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("detector:\n  backend: tensorrt\n")
+    with pytest.raises(SettingsError, match=r"bad.yaml:2: .*backend.*tensorrt"):
+        load_avoid_settings(bad)

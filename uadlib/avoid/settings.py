@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 
 from uadlib.avoid.config import AvoidanceConfig
 from uadlib.core.settings import SettingsError, dump_settings, read_settings
+from uadlib.runtime.backends import BACKENDS, PRECISIONS
 from uadlib.stereo.calibration import StereoCalibration
 from uadlib.stereo.disparity import SGBMConfig
 from uadlib.vehicle.setpoints import VehicleLimits
@@ -53,17 +54,23 @@ class CameraSettings:
 
 @dataclass(frozen=True)
 class DetectorSettings:
-    """The exported detector (onnxruntime): ``model`` path, thresholds, intra-op ``threads`` (None: default)."""
+    """The exported detector: ``model`` path, thresholds, intra-op ``threads`` (None: default), and the
+    ``backend`` and ``precision`` :class:`uadlib.runtime.Detector` runs it with (docs/backends.md)."""
 
     model: str | None = None
     conf: float = 0.25
     iou: float = 0.7
     threads: int | None = None
+    backend: str = "auto"
+    precision: str = "auto"
 
     def __post_init__(self) -> None:
         for name in ("conf", "iou"):
             if not 0 <= getattr(self, name) <= 1:
                 raise ValueError(f"detector.{name} must be in [0, 1], got {getattr(self, name)}")
+        for name, allowed in (("backend", ("auto", *BACKENDS)), ("precision", ("auto", *PRECISIONS))):
+            if getattr(self, name) not in allowed:
+                raise ValueError(f"detector.{name} must be one of {', '.join(allowed)}, got {getattr(self, name)!r}")
         if self.threads is not None and self.threads < 1:
             raise ValueError(f"detector.threads must be >= 1 or null, got {self.threads}")
 

@@ -24,6 +24,7 @@ from pathlib import Path
 
 from uadlib.cli.args import (
     OneLineParser,
+    add_backend_arguments,
     add_run_folder_arguments,
     finish_frames_run,
     make_run_folder,
@@ -49,7 +50,9 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("right", nargs="?", help="right image, video or folder; or a second live source")
     ap.add_argument("--config", help="settings file (YAML: camera, detector, planner, sgbm, vehicle; docs/avoid.md)")
     ap.add_argument("--print-config", action="store_true", help="write the effective settings (YAML) and exit")
-    ap.add_argument("--model", help="ONNX detector exported by uad-export")
+    ap.add_argument("--model", help="detector exported by uad-export (.onnx, or OpenVINO .xml)")
+    add_backend_arguments(ap)
+    ap.set_defaults(backend=None, precision=None)  # unset: the --config file's (default auto)
     ap.add_argument("--calib", help="stereo calibration file (YAML/JSON written by uadlib.stereo.save_calibration)")
     ap.add_argument("--sim", action="store_true", help="fly a simulated course in closed loop instead of reading files")
     ap.add_argument("--truth", action="store_true", help="--sim: ground-truth detections instead of --model")
@@ -85,6 +88,7 @@ def _settings(args):
     settings = replace_section(settings, "camera", left=args.left, right=args.right, calib=args.calib)
     settings = replace_section(settings, "detector", model=args.model, conf=args.conf, iou=args.iou)
     settings = replace_section(settings, "detector", threads=args.threads)
+    settings = replace_section(settings, "detector", backend=args.backend, precision=args.precision)
     kinds = {**settings.planner.class_kinds, **dict(args.kind)} if args.kind else None
     settings = replace_section(settings, "planner", mode=args.mode, class_kinds=kinds)
     return replace_section(settings, "vehicle", mavlink=args.mavlink)
@@ -94,7 +98,7 @@ def _detector(settings):
     from uadlib.runtime import Detector
 
     d = settings.detector
-    return Detector(d.model, conf=d.conf, iou=d.iou, threads=d.threads)
+    return Detector(d.model, conf=d.conf, iou=d.iou, threads=d.threads, backend=d.backend, precision=d.precision)
 
 
 def _warn(message: str) -> None:
