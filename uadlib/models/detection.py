@@ -31,7 +31,9 @@ class DetectionModel(LayerGraph):
             raise ConfigError(f"{self.source}: the last layer must be a detection head, got {self.layers[-1].module}")
         if not isinstance(self._sources[-1], list):  # heads always take a list of levels
             self._sources[-1] = [self._sources[-1]]
-        self.names = list(self.yaml.get("names") or [str(i) for i in range(self.yaml["nc"])])
+        names = list(self.yaml.get("names") or [])
+        # a YAML's names describe its own class count: with nc changed they no longer name the classes
+        self.names = names if len(names) == self.yaml["nc"] else [str(i) for i in range(self.yaml["nc"])]
         self._init_head()
 
     @property
