@@ -225,3 +225,18 @@ def test_the_detector_backend_and_precision_are_checked_where_they_are_read(tmp_
     bad.write_text("detector:\n  backend: tensorrt\n")
     with pytest.raises(SettingsError, match=r"bad.yaml:2: .*backend.*tensorrt"):
         load_avoid_settings(bad)
+
+
+def test_uad_track_refuses_action_control_without_the_action_network(tmp_path, capsys):
+    from uadlib.cli.track import main as uad_track
+
+    video = tmp_path / "frame.jpg"
+    video.write_bytes(b"")
+    code = None
+    try:
+        code = uad_track(["--model", "x.onnx", "--video", str(video), "--control", "actions", "--method", "sap"])
+    except SystemExit as e:
+        code = e.code
+    assert code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--control actions" in err[0] and "--method adnet" in err[0]

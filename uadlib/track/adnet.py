@@ -7,7 +7,9 @@ then decides: below ``redetect_conf`` the tracker scores Gaussian candidates aro
 batch and moves to the most confident one (ADNet's re-detection); below ``lost_conf`` after that
 the frame is reported lost (the box is kept, so tracking can recover).
 
-The action history starts empty on every frame, as in training (one episode per frame).
+The action history starts empty on every frame, as in training (one episode per frame). The moves of
+the last frame stay in ``ActionTracker.last_actions``, from which :mod:`uadlib.track.controls` derives
+the follower's controls as the paper does (Sec. 2.3).
 """
 
 from __future__ import annotations
@@ -121,12 +123,14 @@ class ActionTracker:
         self.box: np.ndarray | None = None
         self.frame_index = 0
         self.actions_per_frame: list[int] = []
+        self.last_actions: tuple[int, ...] = ()  # the moves of the last update, in order (stop not included)
         self.seconds = 0.0
 
     def reset(self, box_xyxy=None) -> None:
         self.box = None if box_xyxy is None else np.asarray(box_xyxy, dtype=np.float32).reshape(4).copy()
         self.frame_index = 0
         self.actions_per_frame = []
+        self.last_actions = ()
         self.seconds = 0.0
         self._rng = np.random.default_rng(self.config.seed)
 
@@ -138,8 +142,8 @@ class ActionTracker:
     def _zero_history(self, n: int) -> np.ndarray:
         return np.zeros((n, self.net.history * len(ACTIONS)), dtype=np.float32)
 
-    def _act(self, frame: np.ndarray, box: np.ndarray) -> tuple[np.ndarray, float, int]:
-        """The action loop of one frame: the final box, its confidence and the number of moves."""
+    def _act(self, frame: np.ndarray, box: np.ndarray) -> tuple[np.ndarray, float, tuple[int, ...]]:
+        """The action loop of one frame: the final box, its confidence and the moves taken."""
         h, w = frame.shape[:2]
         hist = ActionHistory(self.net.history, len(ACTIONS))
         taken: list[int] = []
@@ -156,7 +160,7 @@ class ActionTracker:
                 break
         else:  # the budget ran out after a move: score the final box
             conf = float(self.net(frame, box[None], hist.vector()[None])[1][0])
-        return box, conf, len(taken)
+        return box, conf, tuple(taken)
 
     def _redetect(self, frame: np.ndarray, box: np.ndarray) -> tuple[np.ndarray, float]:
         """ADNet's re-detection: the most confident of Gaussian candidates around ``box``."""
@@ -176,6 +180,7 @@ class ActionTracker:
         t0 = time.perf_counter()
         index = self.frame_index
         self.frame_index += 1
+        self.last_actions = ()
         if self.box is None and self.detector is not None:
             found, det_conf = self.detector(frame)
             if found is not None:
@@ -184,7 +189,8 @@ class ActionTracker:
             self.seconds += time.perf_counter() - t0
             return TrackState(None, 0.0, True, None, index)
         box, conf, moves = self._act(frame, self.box)
-        self.actions_per_frame.append(moves)
+        self.last_actions = moves  # what uadlib.track.controls turns into the follower's controls
+        self.actions_per_frame.append(len(moves))
         if conf < self.config.redetect_conf:
             cand, cand_conf = self._redetect(frame, box)
             if cand_conf > conf:

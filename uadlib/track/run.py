@@ -21,7 +21,7 @@ import dataclasses
 import os
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -53,11 +53,17 @@ class TrackOptions:
         conf: detection confidence threshold.
         iou: NMS IoU threshold.
         threads: onnxruntime intra-op threads of the detector (None: onnxruntime's choice).
+        backend, precision: the detector's engine and precision (:class:`uadlib.runtime.Detector`'s).
         margin: ``sap``: crop side / box side.
         min_crop: ``sap``: smallest crop side, px.
         lost_after: ``sap``: misses before the track is lost.
         video: write the annotated frames as ``track.mp4`` (False: ``frames/*.jpg``).
         draw: write annotated frames at all.
+        sap: every setting of the ``sap``/``full`` trackers (None: the defaults with ``conf``, ``margin``,
+            ``min_crop`` and ``lost_after`` above); when given, those four fields are not used for it.
+        servo: the visual servo's settings (None: the defaults); ``dt`` follows the source's frame rate.
+        max_frames: stop after this many tracked frames (None: at the end of the source).
+        first_frame_timeout_s: a live source that delivers no frame within this time is an error.
     """
 
     model: str | os.PathLike
@@ -68,11 +74,17 @@ class TrackOptions:
     conf: float = 0.25
     iou: float = 0.7
     threads: int | None = None
+    backend: str = "auto"
+    precision: str = "auto"
     margin: float = 4.0
     min_crop: float = 160.0
     lost_after: int = 5
     video: bool = True
     draw: bool = True
+    sap: Any = None  # SearchAreaConfig (kept loose so that this module imports no tracker)
+    servo: Any = None  # ServoConfig
+    max_frames: int | None = None
+    first_frame_timeout_s: float = 10.0
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -96,7 +108,14 @@ class TrackRun:
 def _detector(path, options: TrackOptions):
     from uadlib.runtime import Detector
 
-    return Detector(path, conf=options.conf, iou=options.iou, threads=options.threads)
+    return Detector(
+        path,
+        conf=options.conf,
+        iou=options.iou,
+        threads=options.threads,
+        backend=options.backend,
+        precision=options.precision,
+    )
 
 
 def _first_box(detector) -> Callable[[np.ndarray], tuple[np.ndarray | None, float]]:
@@ -124,10 +143,13 @@ def open_tracker(options: TrackOptions) -> Tracker:
             raise TrackerUnavailable(f"the action-decision tracker is not available ({e})") from None
         initial = _first_box(_detector(options.detector, options)) if options.detector else None
         return ActionTracker(options.model, detector=initial)
-    config = SearchAreaConfig(
-        conf=options.conf, margin=options.margin, min_crop=options.min_crop, lost_after=options.lost_after
-    )
-    config = dataclasses.replace(config, redetect_conf=max(config.redetect_conf, options.conf))
+    if options.sap is not None:
+        config = options.sap
+    else:
+        config = SearchAreaConfig(
+            conf=options.conf, margin=options.margin, min_crop=options.min_crop, lost_after=options.lost_after
+        )
+        config = dataclasses.replace(config, redetect_conf=max(config.redetect_conf, options.conf))
     cls = SearchAreaTracker if options.method == "sap" else FullFrameTracker
     return cls(_detector(options.model, options), config)
 
@@ -142,36 +164,48 @@ def _frame_name(frame) -> str:
     return frame.path.stem if frame.index is None else f"{frame.path.stem}_{frame.index:06d}"
 
 
+def _frames_of(source: Sequence[Path] | Iterable[Any]) -> tuple[Iterable[Any], int | None]:
+    """Frames and their count: files from ``resolve_source`` are read here, anything else is taken as
+    an iterable of frames (a live source) of unknown length."""
+    from uadlib.runtime.sources import count_frames, iter_frames
+
+    if isinstance(source, Sequence) and all(isinstance(f, Path) for f in source):
+        return iter_frames(source), count_frames(source)
+    return source, None
+
+
 def track_frames(
-    files: Sequence[Path],
+    files: Sequence[Path] | Iterable[Any],
     tracker: Tracker,
     options: TrackOptions,
     save_dir: str | os.PathLike,
     progress: str | None = None,
     warn: Callable[[str], None] | None = None,
+    vehicle: Any = None,
 ) -> dict[str, Any]:
-    """Track the frames of ``files`` (from :func:`uadlib.runtime.sources.resolve_source`) into ``save_dir``.
+    """Track the frames of ``files`` (from :func:`uadlib.runtime.sources.resolve_source`, or any iterable
+    of :class:`~uadlib.runtime.sources.Frame` such as a live source) into ``save_dir``.
 
     Unreadable frames are skipped, each named through ``warn`` (default: a warning line on stderr);
-    ``progress`` labels a progress bar on stderr (None: no bar). Returns the run's summary.
+    ``progress`` labels a progress bar on stderr (None: no bar); ``vehicle`` (e.g. a
+    :class:`uadlib.vehicle.MavlinkVehicle`) gets every servo command through ``send``. The records are
+    closed however the loop ends (a Ctrl-C included). Returns the run's summary.
     """
     from tqdm import tqdm
 
-    from uadlib.runtime.sources import count_frames, iter_frames
+    from uadlib.track.controls import make_controller
     from uadlib.track.draw import draw_track
     from uadlib.track.record import TrackRecorder
-    from uadlib.track.servo import ServoConfig, VisualServo
+    from uadlib.track.servo import ServoConfig
 
     warn = warn or _warn_stderr
     tracker.reset(options.init_box)
-    servo = VisualServo(ServoConfig(), options.reference_size)
+    servo = make_controller(tracker, options.servo or ServoConfig(), options.reference_size)
     if options.init_box and options.reference_size is None:
         servo.reset(options.init_box)
     recorder = TrackRecorder(Path(save_dir), draw=options.draw, video=options.video)
-    frames = iter_frames(files)
-    bar = tqdm(
-        frames, total=count_frames(files), desc=progress, unit="frame", disable=progress is None, file=sys.stderr
-    )
+    frames, total = _frames_of(files)
+    bar = tqdm(frames, total=total, desc=progress, unit="frame", disable=progress is None, file=sys.stderr)
     try:
         for frame in bar:
             name = _frame_name(frame)
@@ -186,9 +220,13 @@ def track_frames(
             t0 = time.perf_counter()
             state = tracker.update(frame.image)
             command = servo(None if state.lost else state.xyxy, (frame.image.shape[1], frame.image.shape[0]))
+            if vehicle is not None:
+                vehicle.send(command)
             ms = (time.perf_counter() - t0) * 1e3
             image = draw_track(frame.image, tracker, state, command) if options.draw else None
             recorder.write(name, str(frame.path), frame.index, state, command, ms, image)
+            if options.max_frames and recorder.frames >= options.max_frames:
+                break
     finally:
         summary = recorder.close(method=options.method, model=str(options.model), reference_size=servo.reference_size)
     return summary
@@ -202,20 +240,39 @@ def track_video(
     exist_ok: bool = False,
     progress: str | None = None,
     warn: Callable[[str], None] | None = None,
+    vehicle: Any = None,
+    config_yaml: str | None = None,
 ) -> TrackRun:
-    """Track ``source`` (a video, an image, a folder of images or a glob pattern) into ``project/name``
-    (``exp2``, ``exp3`` ... when taken, unless ``exist_ok``).
+    """Track ``source`` (a video, an image, a folder of images, a glob pattern, or a live source: a camera
+    index, a stream URL, a GStreamer pipeline; docs/live.md) into ``project/name`` (``exp2``, ``exp3`` ...
+    when taken, unless ``exist_ok``).
 
-    A bad source fails before the model loads, and a bad model before the run folder is made:
+    A bad source fails before the model loads (a live source that gives no first frame within
+    ``options.first_frame_timeout_s`` too), and a bad model before the run folder is made:
     ``RuntimeInputError`` or ``FileNotFoundError`` (one-line messages), :class:`TrackerUnavailable`.
-    ``progress`` and ``warn`` are as for :func:`track_frames`.
+    ``progress``, ``warn`` and ``vehicle`` are as for :func:`track_frames`; ``config_yaml``, when given, is
+    written to the run folder as ``config.yaml`` (the run's settings).
     """
-    from uadlib.runtime.sources import resolve_source
+    from uadlib.runtime.live import LiveSource, is_live_source
 
-    files = resolve_source(os.fspath(source))
-    tracker = open_tracker(options)
-    path = Path(project) / name
-    reused = bool(exist_ok) and path.is_dir()
-    save_dir = increment_path(path, exist_ok=exist_ok)
-    summary = track_frames(files, tracker, options, save_dir, progress, warn)
+    text = os.fspath(source)
+    live = LiveSource(text, on_event=warn or _warn_stderr) if is_live_source(text) else None
+    try:
+        if live is not None:
+            live.wait_first(options.first_frame_timeout_s)
+            frames: Sequence[Path] | Iterable[Any] = live
+        else:
+            from uadlib.runtime.sources import resolve_source
+
+            frames = resolve_source(text)
+        tracker = open_tracker(options)
+        path = Path(project) / name
+        reused = bool(exist_ok) and path.is_dir()
+        save_dir = increment_path(path, exist_ok=exist_ok)
+        if config_yaml is not None:
+            (save_dir / "config.yaml").write_text(config_yaml, encoding="utf-8")
+        summary = track_frames(frames, tracker, options, save_dir, progress, warn, vehicle)
+    finally:
+        if live is not None:
+            live.close()
     return TrackRun(save_dir, summary, not reused)

@@ -96,6 +96,10 @@ class ServoConfig:
         max_accel: bound on the change of vx, vy, vz per second (m/s^2); None: no limit.
         max_yaw_accel: bound on the change of the yaw rate per second (rad/s^2); None: no limit.
         dt: seconds between commands (the frame period).
+        control: where a tracking run's commands come from: ``"servo"`` (Eqs. 4-7 on the box, this
+            module) or ``"actions"`` (the action-decision tracker's moves, the paper's path for that
+            tracker; :func:`uadlib.track.controls.make_controller` builds either). The speeds and rate
+            limits above serve both.
     """
 
     mode: str = "per_axis"
@@ -121,8 +125,11 @@ class ServoConfig:
     max_accel: float | None = 30.0
     max_yaw_accel: float | None = 15.0
     dt: float = 1 / 30
+    control: str = "servo"
 
     def __post_init__(self) -> None:
+        if self.control not in ("servo", "actions"):
+            raise ValueError(f"ServoConfig.control must be 'servo' or 'actions', got {self.control!r}")
         if self.mode not in ("per_axis", "single"):
             raise ValueError(f"ServoConfig.mode must be 'per_axis' or 'single', got {self.mode!r}")
         if self.lateral not in ("yaw", "strafe"):
@@ -278,6 +285,11 @@ class VisualServo:
 
     def __init__(self, config: ServoConfig | None = None, reference_size: float | None = None):
         self.config = config or ServoConfig()
+        if self.config.control != "servo":  # the actions path needs the tracker: make_controller builds it
+            raise ValueError(
+                f"ServoConfig.control {self.config.control!r} is not the visual servo; "
+                "build the controller with uadlib.track.controls.make_controller"
+            )
         self.reference_size = reference_size
         self.previous: Command | None = None
 

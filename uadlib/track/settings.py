@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 
 from uadlib.avoid.settings import VehicleSettings
 from uadlib.core.settings import read_settings
+from uadlib.runtime.backends import BACKENDS, PRECISIONS
 from uadlib.track.run import METHODS, TrackOptions
 from uadlib.track.sap import SearchAreaConfig
 from uadlib.track.servo import ServoConfig
@@ -44,7 +45,8 @@ class InputSettings:
 @dataclass(frozen=True)
 class TrackerSettings:
     """The tracker: ``method`` (sap, full, adnet), ``model``, the adnet ``detector`` or ``init_box``, the
-    servo's ``reference_size`` (None: the first box's) and the detector's ``conf``, ``iou``, ``threads``."""
+    servo's ``reference_size`` (None: the first box's) and the detector's ``conf``, ``iou``, ``threads``,
+    ``backend`` and ``precision`` (:class:`uadlib.runtime.Detector`'s; the action network runs in onnxruntime)."""
 
     method: str = "sap"
     model: str | None = None
@@ -54,8 +56,13 @@ class TrackerSettings:
     conf: float = 0.25
     iou: float = 0.7
     threads: int | None = None
+    backend: str = "auto"
+    precision: str = "auto"
 
     def __post_init__(self) -> None:
+        for name, allowed in (("backend", ("auto", *BACKENDS)), ("precision", ("auto", *PRECISIONS))):
+            if getattr(self, name) not in allowed:
+                raise ValueError(f"tracker.{name} must be one of {', '.join(allowed)}, got {getattr(self, name)!r}")
         if self.method not in METHODS:
             raise ValueError(f"tracker.method must be one of {', '.join(METHODS)}, got {self.method!r}")
         for name in ("conf", "iou"):
@@ -98,6 +105,8 @@ def track_options(settings: TrackSettings, video: bool = True, draw: bool = True
         conf=t.conf,
         iou=t.iou,
         threads=t.threads,
+        backend=t.backend,
+        precision=t.precision,
         margin=sap.margin,
         min_crop=sap.min_crop,
         lost_after=sap.lost_after,
