@@ -138,3 +138,37 @@ def test_bad_input_gets_one_line_and_status_2(model, stereo_dir, tmp_path, capsy
     err = capsys.readouterr().err.strip()
     assert exit_info.value.code == 2
     assert len(err.splitlines()) == 1 and expect in err and "Traceback" not in err
+
+
+def test_the_library_run_is_what_the_command_runs(model, stereo_dir, tmp_path):
+    """uadlib.avoid.run: open the input, run it into a folder; the same commands as uad-avoid's."""
+    from uadlib.avoid.run import open_stereo_run, run_stereo
+    from uadlib.avoid.settings import AvoidSettings, replace_section
+
+    settings = replace_section(
+        AvoidSettings(),
+        "camera",
+        left=str(stereo_dir / "left"),
+        right=str(stereo_dir / "right"),
+        calib=str(stereo_dir / "calib.yaml"),
+    )
+    settings = replace_section(settings, "detector", model=str(model), threads=1)
+    seen: list[dict] = []
+    run = open_stereo_run(settings)
+    assert run.total == 2 and not run.live
+    summary = run_stereo(run, tmp_path / "lib", on_record=seen.append, max_frames=1)
+    assert summary["frames"] == 1 and [r["frame"] for r in seen] == ["000000"]
+    assert main(
+        [str(stereo_dir / "left"), str(stereo_dir / "right"), "--model", str(model), "--calib",
+         str(stereo_dir / "calib.yaml"), "--project", str(tmp_path), "--name", "cli", "--threads", "1", "--quiet"]
+    ) == 0  # fmt: skip
+    first = json.loads((tmp_path / "cli" / "commands.jsonl").read_text().splitlines()[0])
+    assert first["command"] == seen[0]["command"]
+
+
+def test_the_library_run_names_a_missing_setting():
+    from uadlib.avoid.run import open_stereo_run
+    from uadlib.avoid.settings import AvoidSettings
+
+    with pytest.raises(ValueError, match="camera.left is not set"):
+        open_stereo_run(AvoidSettings())

@@ -19,9 +19,9 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import time
 from pathlib import Path
 
+from uadlib.avoid.run import is_live
 from uadlib.cli.args import (
     OneLineParser,
     add_backend_arguments,
@@ -94,13 +94,6 @@ def _settings(args):
     return replace_section(settings, "vehicle", mavlink=args.mavlink)
 
 
-def _detector(settings):
-    from uadlib.runtime import Detector
-
-    d = settings.detector
-    return Detector(d.model, conf=d.conf, iou=d.iou, threads=d.threads, backend=d.backend, precision=d.precision)
-
-
 def _warn(message: str) -> None:
     from tqdm import tqdm
 
@@ -110,76 +103,6 @@ def _warn(message: str) -> None:
 def _emit(record: dict, quiet: bool) -> None:
     if not quiet:
         print(json.dumps({"frame": record["frame"], **record["command"]}), flush=True)
-
-
-def _is_live(settings) -> bool:
-    from uadlib.runtime.live import is_live_source
-
-    return is_live_source(settings.camera.left)
-
-
-def _load_files(args, settings):
-    """The stereo pairs and the pipeline; a bad input fails here, before a run folder is made."""
-    from uadlib.avoid.pipeline import AvoidancePipeline
-    from uadlib.avoid.sources import stereo_pairs
-    from uadlib.stereo import load_calibration
-
-    camera = settings.camera
-    if _is_live(settings):
-        calibration = load_calibration(camera.calib)
-        from uadlib.runtime.live import open_live_stereo
-
-        pairs = open_live_stereo(camera.left, camera.right, tolerance_s=camera.pair_tolerance_s, on_event=_warn)
-        try:
-            pairs.wait_first(camera.first_frame_timeout_s)
-            pipeline = AvoidancePipeline(
-                _detector(settings), calibration, settings.planner, sgbm=settings.sgbm.config(calibration)
-            )
-        except BaseException:
-            pairs.close()
-            raise
-        return pairs, pipeline
-    pairs = stereo_pairs(camera.left, camera.right)  # a bad input fails before the model loads
-    calibration = load_calibration(camera.calib)
-    sgbm = settings.sgbm.config(calibration)
-    return pairs, AvoidancePipeline(_detector(settings), calibration, settings.planner, sgbm=sgbm)
-
-
-def _live_fields(pair) -> dict | None:
-    if not hasattr(pair, "capture_time"):
-        return None
-    return {"seq": pair.seq, "capture_time": pair.capture_time, "skew_s": pair.skew_s}
-
-
-def _run_files(args, settings, pairs, pipeline, save_dir: Path, vehicle) -> dict:
-    from tqdm import tqdm
-
-    from uadlib.avoid.record import AvoidRecorder
-    from uadlib.avoid.sources import count_pairs
-
-    live = _is_live(settings)
-    total = None if live else count_pairs(settings.camera.left, settings.camera.right)
-    recorder = AvoidRecorder(save_dir, draw=not args.no_draw, video=args.video)
-    start = time.perf_counter()
-    try:
-        for pair in tqdm(pairs, total=total, desc=PROG, unit="frame", disable=args.quiet, file=sys.stderr):
-            if pair.left is None or pair.right is None:
-                recorder.skip(pair.name, pair.problem)
-                _warn(f"skipped {pair.name}: {pair.problem}")
-                continue
-            if pair.fps:
-                recorder.fps = pair.fps
-            outcome = pipeline(pair.left, pair.right)
-            if vehicle is not None:
-                vehicle.send(outcome.command)
-            _emit(recorder.write(pair.name, outcome, _live_fields(pair)), args.quiet)
-            if args.max_frames and recorder.frames >= args.max_frames:
-                break
-    finally:
-        if live:
-            pairs.close()
-        summary = recorder.close(seconds=round(time.perf_counter() - start, 2), model=str(settings.detector.model))
-    return summary
 
 
 def _fly(args, settings, save_dir: Path, detector) -> dict:
@@ -218,7 +141,7 @@ def _check(args, settings, ap: argparse.ArgumentParser) -> None:
     for flag, given in (("--truth", args.truth), ("--save-frames", args.save_frames), ("--max-steps", args.max_steps)):
         if given:
             ap.error(f"{flag} applies to --sim only")
-    if not (camera.left and (camera.right or _is_live(settings))):
+    if not (camera.left and (camera.right or is_live(settings))):
         ap.error("give LEFT and RIGHT (two images, two videos, two folders or two live sources), a side-by-side "
                  "live source, or --sim")  # fmt: skip
     if not model or not camera.calib:
@@ -243,23 +166,36 @@ def _keep_settings(settings, save_dir: Path) -> None:
 
 
 def _run(args, settings) -> tuple[dict, Path, bool]:
+    from uadlib.avoid.run import make_detector, open_stereo_run, run_stereo
+
     vehicle = None
     try:
         if args.sim:
-            detector = None if args.truth else _detector(settings)  # a bad model fails before a run folder is made
+            detector = None if args.truth else make_detector(settings)  # a bad model fails before a run folder
             save_dir, created = make_run_folder(args)
             _keep_settings(settings, save_dir)
             return _fly(args, settings, save_dir, detector), save_dir, created
-        pairs, pipeline = _load_files(args, settings)
+        run = open_stereo_run(settings, warn=_warn)  # a bad input fails here, before a run folder is made
         try:
             vehicle = _open_vehicle(settings)
             save_dir, created = make_run_folder(args)
             _keep_settings(settings, save_dir)
         except BaseException:
-            if _is_live(settings):
-                pairs.close()
+            run.close()
             raise
-        return _run_files(args, settings, pairs, pipeline, save_dir, vehicle), save_dir, created
+        summary = run_stereo(
+            run,
+            save_dir,
+            model=settings.detector.model,
+            draw=not args.no_draw,
+            video=args.video,
+            max_frames=args.max_frames,
+            vehicle=vehicle,
+            on_record=lambda record: _emit(record, args.quiet),
+            progress=None if args.quiet else PROG,
+            warn=_warn,
+        )
+        return summary, save_dir, created
     finally:
         if vehicle is not None:
             vehicle.close()
