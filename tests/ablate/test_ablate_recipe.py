@@ -4,8 +4,16 @@ and the shipped recipes."""
 import pytest
 import yaml
 
-from uadlib.ablate import RecipeError, Settings, arm_config, parse_recipe, read_recipe
-from uadlib.ablate.plan import apply_settings, differences, fingerprint, make_settings, results_dir
+from uadlib.ablate import RecipeError, parse_recipe, read_recipe
+from uadlib.ablate.plan import (
+    Settings,
+    apply_settings,
+    arm_config,
+    differences,
+    fingerprint,
+    make_settings,
+    results_dir,
+)
 from uadlib.core.resources import shipped_file, shipped_names
 from uadlib.models.zoo import locate
 

@@ -10,8 +10,9 @@ import subprocess
 
 import pytest
 
-from uadlib.ablate import Settings, collect, parse_recipe
+from uadlib.ablate import collect, parse_recipe
 from uadlib.ablate.emit import slurm_script, torchrun_script
+from uadlib.ablate.plan import Settings
 from uadlib.ablate.progress import Progress, duration
 from uadlib.ablate.table import csv_text, markdown, mean_std, write_table
 from uadlib.core.files import RunLock

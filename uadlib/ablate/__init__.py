@@ -5,8 +5,6 @@
 shipped ones in ``recipes/ablate`` resolve by name. See docs/ablate.md.
 """
 
-from uadlib.ablate.arm import run_arm
-from uadlib.ablate.plan import Settings, arm_config, results_dir
 from uadlib.ablate.recipe import Arm, Recipe, RecipeError, parse_recipe, read_recipe
 from uadlib.ablate.runner import emit, run
 from uadlib.ablate.table import collect, write_table
@@ -15,14 +13,10 @@ __all__ = [
     "Arm",
     "Recipe",
     "RecipeError",
-    "Settings",
-    "arm_config",
     "collect",
     "emit",
     "parse_recipe",
     "read_recipe",
-    "results_dir",
     "run",
-    "run_arm",
     "write_table",
 ]
