@@ -1,8 +1,15 @@
-"""The avoidance-flight study of docs/flight.md (paper 000, Sec. 3.3, in closed loop).
+"""The avoidance-flight studies of docs/flight.md (paper 000, Sec. 3.3, in closed loop).
 
-    python benchmarks/flight.py                     # 50 courses per setting, 320 x 240 frames
+    python benchmarks/flight.py                     # the perception sweep: 50 courses per setting, 320 x 240
     python benchmarks/flight.py --courses 10 --sgbm-courses 2 --no-figure
     python benchmarks/flight.py --width 640 --height 480 --only truth
+    python benchmarks/flight.py --suite hard --courses 50 --jobs 2 --out runs/flight-hard.jsonl
+    python benchmarks/flight.py --suite both --courses 50 --jobs 2 --out runs/flight-study.jsonl
+
+With ``--suite hard|standard|both``: the detector study (``detector_study``) on that suite's
+courses, SGBM depth throughout: no detector, true boxes at recall 0.5 / 0.9 / 1.0 and the trained
+detector, each in Algorithm 1's "paper" and "robust" modes. Without ``--suite``: the perception sweep
+below on the standard courses.
 
 Every setting flies the same seeded courses (seeds 0 .. courses - 1). The rows: the ground-truth
 detector with the exact depth; the detector's recall swept; the depth's disparity noise swept (with
@@ -15,17 +22,19 @@ the numbers (timings excepted).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
+import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 import numpy as np
 
-from uadlib.sim.flight.course import CourseConfig, make_course
-from uadlib.sim.flight.loop import FlightConfig, FlightResult, simulate_flight
-from uadlib.sim.flight.perception import FlightPerception, SGBMDepth, TruthDepth, TruthDetector
+from uadlib.sim.flight.course import SUITES, CourseConfig, make_course
+from uadlib.sim.flight.loop import FlightConfig, FlightResult, drone_planner_config, simulate_flight
+from uadlib.sim.flight.perception import FlightPerception, ImageDetector, SGBMDepth, TruthDepth, TruthDetector
 from uadlib.worlds.obstacles import StereoRig
 
 IMG = Path(__file__).resolve().parents[1] / "docs" / "img"
@@ -112,6 +121,9 @@ def pick_figure_flight(results: list[FlightResult]) -> FlightResult:
 
 
 def main() -> None:
+    if any(a == "--suite" or a.startswith("--suite=") for a in sys.argv[1:]):
+        detector_study()
+        return
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--courses", type=int, default=50, help="courses per setting (default 50)")
     ap.add_argument("--sgbm-courses", type=int, default=8, help="courses for the SGBM row (default 8; 0 skips it)")
@@ -157,6 +169,207 @@ def main() -> None:
         )
         plot_flight(figure, IMG / "avoid-flight.png", title)
         print(f"figure: course seed {figure.course.seed} -> {IMG / 'avoid-flight.png'}")
+
+
+# ---------------------------------------------------------------------------------------------
+# The detector study (--suite): does the detector change the outcome? SGBM depth in every row.
+
+ROOT = Path(__file__).resolve().parents[1]
+NO_DETECTOR = "no detector (recall 0)"
+TRAINED = "trained detector"
+STUDY_DETECTORS = (NO_DETECTOR, "true boxes, recall 0.5", "true boxes, recall 0.9", "true boxes, recall 1.0", TRAINED)
+STUDY_MODES = ("paper", "robust")
+_MODELS: dict[str, object] = {}  # per worker process: the loaded ONNX detector
+
+
+def study_perception(detector: str, model: str | None) -> FlightPerception:
+    """The perception of one row: true boxes at a recall (0: none) or the exported model, with SGBM depth."""
+    if detector == TRAINED:
+        if model is None:
+            raise ValueError("the trained-detector row needs an ONNX model")
+        if model not in _MODELS:
+            from uadlib.runtime import Detector  # onnxruntime loads only when the model flies
+
+            _MODELS[model] = Detector(model, threads=1)
+        return FlightPerception(ImageDetector(_MODELS[model], TRAINED), SGBMDepth())  # type: ignore[arg-type]
+    recall = 0.0 if detector == NO_DETECTOR else float(detector.rsplit(" ", 1)[1])
+    return FlightPerception(TruthDetector(recall=recall), SGBMDepth())
+
+
+def fly_study(task: tuple[str, str, str, int, int, int, str | None]) -> dict:
+    """One flight of the study: (suite, detector, mode, seed, width, height, model) -> its JSON record."""
+    suite, detector, mode, seed, width, height, model = task
+    course = make_course(seed, suite=suite)
+    config = FlightConfig(rig=StereoRig().scaled(width, height), seed=seed)
+    planner = dataclasses.replace(drone_planner_config(config.limits), mode=mode)
+    t0 = time.perf_counter()
+    result = simulate_flight(course, study_perception(detector, model), config, planner)
+    return {
+        "suite": suite,
+        "detector": detector,
+        "mode": mode,
+        "width": width,
+        "height": height,
+        "family": course.family,
+        "wall_s": round(time.perf_counter() - t0, 1),
+        **result.summary(),
+    }
+
+
+def _key(r: dict) -> tuple:
+    return (r["suite"], r["detector"], r["mode"], int(r["seed"]), int(r["width"]), int(r["height"]))
+
+
+def load_records(path: Path | None) -> list[dict]:
+    """The flights already written to ``path`` (JSON lines; a cut-off last line is skipped)."""
+    if path is None or not path.exists():
+        return []
+    out = []
+    for line in path.read_text(encoding="utf-8").splitlines():
+        try:
+            out.append(json.loads(line))
+        except json.JSONDecodeError:
+            continue
+    return out
+
+
+def study_model(model: str | None, width: int, height: int, export_dir: Path) -> str | None:
+    """An ONNX file for the trained-detector row: ``model`` itself when it is one, else the checkpoint
+    exported at the flight's frame size (reused when already there); None without a model."""
+    if model is None:
+        return None
+    if model.endswith(".onnx"):
+        return model
+    out = export_dir / f"{Path(model).stem}-{height}x{width}.onnx"
+    if not out.exists():
+        import warnings
+
+        from uadlib.export import export_detector
+
+        export_dir.mkdir(parents=True, exist_ok=True)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            export_detector(model, out, imgsz=(height, width))
+    return str(out)
+
+
+def study_rows(records: list[dict], suite: str) -> list[str]:
+    """Markdown rows (mode, detector) of one suite: goal / collision / stuck and the clearances."""
+    rows = []
+    for mode in STUDY_MODES:
+        for det in STUDY_DETECTORS:
+            rs = [r for r in records if r["suite"] == suite and r["mode"] == mode and r["detector"] == det]
+            if not rs:
+                continue
+            n = len(rs)
+            rate = {o: 100.0 * sum(r["outcome"] == o for r in rs) / n for o in ("goal", "collision", "stuck")}
+            clear = np.array([r["min_clearance_m"] for r in rs], np.float64)
+            avoid = np.mean([r["commands"]["avoid"] for r in rs])
+            fams = sorted({r["family"] for r in rs})
+            by_family = ", ".join(
+                f"{f} {sum(r['outcome'] == 'goal' for r in rs if r['family'] == f)}/{sum(r['family'] == f for r in rs)}"
+                for f in fams
+            )
+            rows.append(
+                f"| {mode} | {det} | {n} | {rate['goal']:.0f} % | {rate['collision']:.0f} % | {rate['stuck']:.0f} % "
+                f"| {_fmt(float(clear.min()))} / {_fmt(float(np.median(clear)))} | {avoid:.1f} | {by_family} |"
+            )
+    return rows
+
+
+STUDY_HEADER = (
+    "| mode | detector (SGBM depth) | flights | goal | collision | stuck | min clearance m (worst / median) "
+    "| avoid commands per flight | goals by family |\n|---|---|---|---|---|---|---|---|---|"
+)
+
+
+def study_gaps(records: list[dict], suite: str) -> list[str]:
+    """Per mode: goal rate with true boxes at recall 1.0 minus the rate with no detector, in points."""
+    out = []
+    for mode in STUDY_MODES:
+        rate = {}
+        for det in (NO_DETECTOR, "true boxes, recall 1.0"):
+            rs = [r for r in records if r["suite"] == suite and r["mode"] == mode and r["detector"] == det]
+            rate[det] = 100.0 * sum(r["outcome"] == "goal" for r in rs) / len(rs) if rs else math.nan
+        gap = rate["true boxes, recall 1.0"] - rate[NO_DETECTOR]
+        out.append(f"{suite}, {mode} mode: goal rate with true boxes minus no detector = {_fmt(gap, 0)} points")
+    return out
+
+
+def detector_study(argv: list[str] | None = None) -> None:
+    """``--suite``: the detector study, resumable from its JSON-lines file (``--out``)."""
+    ap = argparse.ArgumentParser(description="the detector study of docs/flight.md (see the module doc)")
+    ap.add_argument("--suite", choices=(*SUITES, "both"), required=True)
+    ap.add_argument("--courses", type=int, default=50, help="course seeds 0 .. courses - 1 per suite (default 50)")
+    ap.add_argument("--width", type=int, default=320)
+    ap.add_argument("--height", type=int, default=240)
+    ap.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
+    ap.add_argument("--modes", nargs="+", choices=STUDY_MODES, default=list(STUDY_MODES))
+    ap.add_argument("--detectors", nargs="+", choices=STUDY_DETECTORS, default=list(STUDY_DETECTORS))
+    ap.add_argument(
+        "--model",
+        default=str(ROOT / "weights" / "uad-yolov8-flight.pt"),
+        help="checkpoint (exported to ONNX at the frame size) or .onnx for the trained row",
+    )
+    ap.add_argument("--export-dir", type=Path, default=ROOT / "runs" / "flight-study")
+    ap.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="JSON lines, one flight each, appended as flights finish; flights already there are skipped",
+    )
+    args = ap.parse_args(argv)  # fmt: skip
+    suites = list(SUITES) if args.suite == "both" else [args.suite]
+    model = study_model(args.model, args.width, args.height, args.export_dir) if TRAINED in args.detectors else None
+    records = [r for r in load_records(args.out) if r.get("width") == args.width and r.get("height") == args.height]
+    done = {_key(r) for r in records}
+    # Seed-major order: a cut-off run has every setting on its first seeds.
+    tasks = [
+        (suite, det, mode, seed, args.width, args.height, model)
+        for suite in suites
+        for seed in range(args.courses)
+        for mode in args.modes
+        for det in args.detectors
+        if (suite, det, mode, seed, args.width, args.height) not in done
+    ]
+    print(f"{len(tasks)} flights to fly ({len(done)} already in {args.out})", flush=True)
+    t0 = time.perf_counter()
+    sink = args.out.open("a", encoding="utf-8") if args.out is not None else None
+    try:
+        for record in _run_tasks(tasks, args.jobs):
+            records.append(record)
+            if sink is not None:
+                sink.write(json.dumps(record, default=float) + "\n")
+                sink.flush()
+            print(f"{record['suite']} {record['mode']} {record['detector']} seed {record['seed']}: "
+                  f"{record['outcome']} ({record['wall_s']:.0f} s)", flush=True)  # fmt: skip
+    finally:
+        if sink is not None:
+            sink.close()
+    for suite in suites:
+        n = len({r["seed"] for r in records if r["suite"] == suite})
+        print(f"\n### The detector study, {suite} suite, {args.width} x {args.height} frames, {n} course seeds\n")
+        print(STUDY_HEADER)
+        print("\n".join(study_rows(records, suite)))
+        print("\n" + "\n".join(study_gaps(records, suite)))
+    print(f"\nwall time {time.perf_counter() - t0:.0f} s ({args.jobs} process{'es' if args.jobs > 1 else ''})")
+
+
+def _worker_init() -> None:
+    import cv2
+
+    cv2.setNumThreads(1)
+
+
+def _run_tasks(tasks: list, jobs: int):
+    if jobs <= 1:
+        _worker_init()
+        for task in tasks:
+            yield fly_study(task)
+        return
+    with ProcessPoolExecutor(jobs, initializer=_worker_init) as pool:
+        for future in as_completed([pool.submit(fly_study, t) for t in tasks]):
+            yield future.result()
 
 
 if __name__ == "__main__":

@@ -17,7 +17,15 @@ import importlib
 from typing import Any
 
 _EXPORTS = {
-    "uadlib.sim.flight.course": ("Course", "CourseConfig", "PresetPath", "make_course"),
+    "uadlib.sim.flight.course": (
+        "Course",
+        "CourseConfig",
+        "CourseFamily",
+        "HARD_FAMILIES",
+        "PresetPath",
+        "SUITES",
+        "make_course",
+    ),
     "uadlib.sim.flight.loop": ("DroneLimits", "FlightConfig", "FlightResult", "simulate_flight"),
     "uadlib.sim.flight.perception": (
         "FlightPerception",

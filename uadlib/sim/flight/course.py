@@ -14,6 +14,10 @@ radius: a circle for the round kinds, a thick line for a wall), so that the spac
   its short end stays open.
 
 The rendered obstacles (:mod:`uadlib.worlds.obstacles`) are built from the footprints.
+
+Two suites (``make_course(seed, suite=...)``): ``"standard"``, the courses above, and ``"hard"``,
+courses of the :data:`HARD_FAMILIES` (today one, dense clutter) on which the centre depth alone
+fails more often than with the detector's boxes (docs/flight.md, "The hard suite").
 """
 
 from __future__ import annotations
@@ -27,6 +31,7 @@ import numpy as np
 from uadlib.worlds.obstacles import Obstacle, person, pole, tree, wall
 
 ROUND_KINDS = ("pole", "tree", "person")
+SUITES = ("standard", "hard")
 
 
 @dataclass(frozen=True)
@@ -162,6 +167,7 @@ class Course:
     obstacles: tuple[Obstacle, ...]
     footprints: tuple[Footprint, ...]
     config: CourseConfig = field(default_factory=CourseConfig)
+    family: str = "standard"
 
     @property
     def has_wall(self) -> bool:
@@ -284,11 +290,26 @@ def _draw_wall(path: PresetPath, rng: np.random.Generator, cfg: CourseConfig) ->
     )
 
 
-def make_course(seed: int, config: CourseConfig | None = None) -> Course:
-    """The course of ``seed`` (>= 0): the same seed and config always give the same course."""
+def make_course(seed: int, config: CourseConfig | None = None, suite: str = "standard") -> Course:
+    """The course of ``seed`` (>= 0) in ``suite`` (:data:`SUITES`): the same seed, config and suite always
+    give the same course.
+
+    ``"standard"`` draws from ``config`` (default ``CourseConfig()``). ``"hard"`` takes the family
+    ``HARD_FAMILIES[seed % len(HARD_FAMILIES)]`` and draws from its config (``config`` must then be None).
+    """
+    if suite not in SUITES:
+        raise ValueError(f"make_course: suite must be one of {SUITES}, got {suite!r}")
     if seed < 0:
         raise ValueError(f"make_course: seed must be >= 0, got {seed}")
-    cfg = config or CourseConfig()
+    if suite == "hard":
+        if config is not None:
+            raise ValueError("make_course: the hard suite draws from its families' configs; pass config=None")
+        family = HARD_FAMILIES[seed % len(HARD_FAMILIES)]
+        return replace(_draw_course(seed, family.config), family=family.name)
+    return _draw_course(seed, config or CourseConfig())
+
+
+def _draw_course(seed: int, cfg: CourseConfig) -> Course:
     rng = np.random.default_rng(seed)
     path = PresetPath((0.0, 0.0), (0.0, cfg.length_m), cfg.altitude_m)
     obstacles: list[Obstacle] = []
@@ -312,6 +333,32 @@ def make_course(seed: int, config: CourseConfig | None = None) -> Course:
                 placed.append(fp)
                 break
     return Course(seed, path, tuple(obstacles), tuple(placed), cfg)
+
+
+@dataclass(frozen=True)
+class CourseFamily:
+    """A kind of hard course: its name and the config its courses are drawn from."""
+
+    name: str
+    config: CourseConfig
+
+
+# "clutter": 18-24 round obstacles of the standard kinds on a 30 m path, in a band 4 m either side,
+# half of them within 1.5 m of the path, 1.4 m apart surface to surface (the drone's 0.6 m body fits
+# through every gap; a 1.6 m corridor clear for 10 m rarely exists). docs/flight.md ("The hard suite")
+# says why the centre depth alone fails there, and which families were tried and dropped.
+_CLUTTER = CourseConfig(
+    length_m=30.0,
+    n_obstacles=(18, 24),
+    on_path_fraction=0.5,
+    near_path_m=1.5,
+    half_width_m=4.0,
+    wall_probability=0.0,
+    min_gap_m=1.4,
+    start_clear_m=6.0,
+    placement_tries=200,
+)
+HARD_FAMILIES: tuple[CourseFamily, ...] = (CourseFamily("clutter", _CLUTTER),)
 
 
 def course_from_obstacles(path: PresetPath, obstacles: Sequence[Obstacle], seed: int = 0) -> Course:
