@@ -7,6 +7,7 @@ Every wait is bounded; the commands stop by themselves (``--max-frames``).
 
 from __future__ import annotations
 
+import csv
 import json
 import os
 import shutil
@@ -171,8 +172,10 @@ def test_track_follows_a_stream_and_sends_setpoints(model, stream, peer, tmp_pat
     out = capsys.readouterr()
     assert rc == 0, out.err
     run = tmp_path / "t"
-    rows = (run / "tracks.csv").read_text().splitlines()
-    assert len(rows) == 1 + 3
+    with (run / "tracks.csv").open(newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 3
+    assert all(abs(float(r["capture_time"]) - time.time()) < 60 for r in rows)  # each frame's grab time
     assert json.loads((run / "summary.json").read_text())["frames"] == 3
     assert (run / "config.yaml").is_file()
     _setpoint_checks(peer)

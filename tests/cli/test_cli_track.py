@@ -56,6 +56,7 @@ def test_a_folder_gives_one_row_per_frame_and_annotated_frames(model, folder, tm
     rows = _rows(run)
     assert [r["frame"] for r in rows] == ["000000", "000001", "000002"]
     assert all(r["action"] for r in rows) and all(r["vz"] != "" for r in rows)
+    assert all(r["capture_time"] == "" for r in rows)  # files have no capture time; live sources do
     if method == "sap":  # started from the given box: the first frame has a box (found or predicted)
         assert rows[0]["lost"] == "0" and rows[0]["x1"] != "" and rows[0]["crop_x1"] != ""
     else:  # the full-frame baseline searches the whole frame

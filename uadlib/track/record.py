@@ -4,7 +4,8 @@
 Layout of the run folder::
 
     tracks.csv        one row per frame: frame, source, index, box x1 y1 x2 y2, conf, lost, crop x1 y1
-                      x2 y2, the servo's action, vx vy vz yaw_rate, its errors eu ev es, milliseconds
+                      x2 y2, the servo's action, vx vy vz yaw_rate, its errors eu ev es, milliseconds,
+                      and the frame's capture time (Unix seconds; live sources only, else empty)
     track.mp4         the annotated frames (or frames/NAME.jpg with ``video=False``)
     summary.json      frames, frames lost, commands per action, mean ms per frame, frames per second
 """
@@ -24,7 +25,7 @@ from uadlib.track.state import TrackState
 
 COLUMNS = (
     "frame", "source", "index", "x1", "y1", "x2", "y2", "conf", "lost", "crop_x1", "crop_y1", "crop_x2",
-    "crop_y2", "action", "vx", "vy", "vz", "yaw_rate", "eu", "ev", "es", "ms",
+    "crop_y2", "action", "vx", "vy", "vz", "yaw_rate", "eu", "ev", "es", "ms", "capture_time",
 )  # fmt: skip
 
 
@@ -32,8 +33,10 @@ def _cells(values, n: int = 4) -> list[str]:
     return [""] * n if values is None else [f"{float(v):.2f}" for v in values]
 
 
-def track_row(name: str, source: str, index, state: TrackState, command: Command, ms: float) -> list[str]:
-    """One CSV row (empty cells where there is no box or crop)."""
+def track_row(
+    name: str, source: str, index, state: TrackState, command: Command, ms: float, capture_time: float | None = None
+) -> list[str]:
+    """One CSV row (empty cells where there is no box, no crop or no capture time)."""
     return [
         name,
         source,
@@ -46,6 +49,7 @@ def track_row(name: str, source: str, index, state: TrackState, command: Command
         *(f"{v:.4f}" for v in command.velocity()),
         *(f"{v:.4f}" for v in command.errors),
         f"{ms:.2f}",
+        "" if capture_time is None else f"{capture_time:.6f}",
     ]
 
 
@@ -68,9 +72,20 @@ class TrackRecorder:
     def skip(self, name: str, problem: str) -> None:
         self.skipped.append(f"{name}: {problem}")
 
-    def write(self, name: str, source: str, index, state: TrackState, command: Command, ms: float, image=None):
-        """Record one frame (``image``: its annotated picture, drawn when the recorder draws)."""
-        self._csv.writerow(track_row(name, source, index, state, command, ms))
+    def write(
+        self,
+        name: str,
+        source: str,
+        index,
+        state: TrackState,
+        command: Command,
+        ms: float,
+        image=None,
+        capture_time: float | None = None,
+    ):
+        """Record one frame (``image``: its annotated picture, drawn when the recorder draws; ``capture_time``:
+        when a live source grabbed it)."""
+        self._csv.writerow(track_row(name, source, index, state, command, ms, capture_time))
         self.frames += 1
         self.lost += int(state.lost)
         self.total_ms += ms

@@ -224,7 +224,9 @@ def track_frames(
                 vehicle.send(command)
             ms = (time.perf_counter() - t0) * 1e3
             image = draw_track(frame.image, tracker, state, command) if options.draw else None
-            recorder.write(name, str(frame.path), frame.index, state, command, ms, image)
+            recorder.write(
+                name, str(frame.path), frame.index, state, command, ms, image, getattr(frame, "capture_time", None)
+            )
             if options.max_frames and recorder.frames >= options.max_frames:
                 break
     finally:
