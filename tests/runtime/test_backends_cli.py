@@ -38,7 +38,11 @@ def test_openvino_writes_the_labels_onnxruntime_writes(capsys, image, det_onnx, 
 
 def test_refusals_are_one_line_with_status_2(capsys, image, det_onnx, det_pt, tmp_path):
     cases = [
-        (("--model", det_onnx, "--precision", "bf16"), "no passing bf16 accuracy record"),
+        # bf16 runs in OpenVINO only: without it, that is what the one line says
+        (
+            ("--model", det_onnx, "--precision", "bf16"),
+            "no passing bf16 accuracy record" if openvino_installed() else "uadlib[openvino]",
+        ),
         (("--model", det_onnx, "--precision", "int8"), "uad-export --int8"),
         (("--model", det_pt, "--backend", "openvino"), "apply to an exported model"),
         (("--model", det_onnx, "--backend", "tensorrt"), "--backend"),
