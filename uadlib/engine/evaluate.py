@@ -169,8 +169,6 @@ def evaluate(
     protocol: str = "yolo",
     verbose: bool = False,
     progress: bool = False,
-    backend: str = "auto",
-    precision: str = "auto",
 ) -> ValResults:
     """Validate ``inputs.model`` on ``loader``; the files go to a new ``project/name`` folder (``exp2``, ``exp3``
     ... when taken; none with ``project=None``), which a failed evaluation leaves behind only if it wrote into it."""
