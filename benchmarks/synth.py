@@ -6,7 +6,7 @@ Prints, for each generator, images/s in wall-clock time and in process CPU time 
 is what a quiet machine's wall clock shows; on a shared machine the wall figure is lower), with
 and without JPEG encoding, and the YOLODataset training pipeline's samples/s on a small written
 set next to plain image decoding, all measured in this one run. The target is >= 50 images/s at
-320 px for generation.
+320 px for generation, and the default flight set written in under 45 s of CPU time.
 """
 
 from __future__ import annotations
@@ -33,11 +33,11 @@ def main(argv=None) -> None:
     args = parser.parse_args(argv)
     cv2.setNumThreads(1)  # one process, one thread: the figure a data-loader worker sees
     from uadlib.data import YOLODataset
-    from uadlib.data.synth import landing_scene, make_uad_dataset, uad_scene
+    from uadlib.data.synth import flight_scene, landing_scene, make_flight_dataset, make_uad_dataset, uad_scene
 
     print(f"synthetic scenes at {args.imgsz} px, {args.n} per row, one process, one OpenCV thread")
     print(f"{'generator':<28}{'wall img/s':>12}{'cpu img/s':>12}")
-    for name, scene in (("uad_scene", uad_scene), ("landing_scene", landing_scene)):
+    for name, scene in (("uad_scene", uad_scene), ("landing_scene", landing_scene), ("flight_scene", flight_scene)):
         wall, cpu = _rate(lambda i, s=scene: s(np.random.default_rng(i), args.imgsz), args.n)
         print(f"{name:<28}{wall:>12.1f}{cpu:>12.1f}")
 
@@ -49,7 +49,10 @@ def main(argv=None) -> None:
         print(f"{name + ' + JPEG':<28}{wall:>12.1f}{cpu:>12.1f}")
 
     with tempfile.TemporaryDirectory() as tmp:
-        yaml_file = make_uad_dataset(tmp, n_train=64, n_val=0, imgsz=args.imgsz, seed=0)
+        cpu = time.process_time()
+        make_flight_dataset(f"{tmp}/flight")
+        print(f"default flight set (400 + 100 images, 320 px): {time.process_time() - cpu:.1f} s CPU (target < 45)")
+        yaml_file = make_uad_dataset(f"{tmp}/uad", n_train=64, n_val=0, imgsz=args.imgsz, seed=0)
         files = sorted((yaml_file.parent / "images" / "train").glob("*.jpg"))
         ds = YOLODataset(files, imgsz=args.imgsz, augment=True, cache_labels=False, verbose=False)
         n = min(args.n, 4 * len(files))

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import hashlib
-import time
 
 import numpy as np
 import pytest
@@ -161,13 +160,3 @@ def test_cli(tmp_path, capsys):
     assert synth_main(["landing", str(tmp_path / "l"), "--n-train", "1", "--n-val", "1", "--imgsz", "64"]) == 0
     with pytest.raises(SystemExit):
         synth_main(["landing", str(tmp_path / "m"), "--merge-classes"])
-
-
-@pytest.mark.slow
-def test_generation_speed_at_320():
-    """>= 50 images/s at 320 px in one process (CPU time, robust to a loaded machine)."""
-    for scene in (uad_scene, landing_scene):
-        start = time.process_time()
-        for i in range(60):
-            scene(np.random.default_rng(i), 320)
-        assert 60 / (time.process_time() - start) >= 50

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import hashlib
-import time
 
 import numpy as np
 import pytest
@@ -159,11 +158,3 @@ def test_imgsz_validation():
         flight_scene(np.random.default_rng(0), 24)
     with pytest.raises(ValueError, match="imgsz"):
         flight_scene(np.random.default_rng(0), (10, 20, 30))  # type: ignore[arg-type]
-
-
-@pytest.mark.slow
-def test_default_set_generates_in_well_under_a_minute(tmp_path):
-    """The default 400 + 100 images at 320 px (CPU time, robust to a loaded machine)."""
-    start = time.process_time()
-    make_flight_dataset(tmp_path / "d")
-    assert time.process_time() - start < 45

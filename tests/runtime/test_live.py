@@ -237,7 +237,7 @@ def test_tcp_frames_arrive_stamped_newest_first_and_close_stops_the_thread(tcp_s
         late = source.read(timeout=5)
         assert late is not None and late.seq >= frames[-1].seq + 8
         assert source.dropped - before >= 7
-        assert late.age_s < 0.3
+        assert late.age_s < 0.5  # a backlog would be at least the 0.6 s slept
     finally:
         source.close(timeout=5)
     assert not source.running
