@@ -4,6 +4,7 @@ the run-folder options."""
 from __future__ import annotations
 
 import argparse
+import errno
 import functools
 import shutil
 import sys
@@ -128,6 +129,49 @@ def needs_training_packages(prog: str) -> Callable[[Callable[P, int]], Callable[
                     'pip install "uadlib[train]" (see docs/deployment.md)',
                     file=sys.stderr,
                 )
+                return 2
+
+        return run
+
+    return wrap
+
+
+# errno values that say where a file could not be written (or read), not what is wrong with the program
+_PATH_ERRNOS = frozenset(
+    getattr(errno, n)
+    for n in ("ENOSPC", "EDQUOT", "EROFS", "EACCES", "EPERM", "ENOTDIR", "EISDIR")
+    if hasattr(errno, n)
+)
+
+
+def guarded(prog: str, interrupted: str = "") -> Callable[[Callable[P, int]], Callable[P, int]]:
+    """Decorate a command's ``main`` with the guarantees every command gives, in one place.
+
+    - Ctrl-C: one line ``PROG: interrupted[; HINT]`` and exit status 130; the command's own
+      ``finally`` blocks have closed its records and marked its state files by then.
+    - An output location that cannot be written (:class:`uadlib.core.files.OutputPathError`, from the
+      checks made before any work) or a write that fails on the way (disk full, read-only, no
+      permission): one line naming the file and the reason, exit status 2. The atomic writers have left
+      the previous file in place.
+    """
+
+    def wrap(main: Callable[P, int]) -> Callable[P, int]:
+        @functools.wraps(main)
+        def run(*args: P.args, **kwargs: P.kwargs) -> int:
+            from uadlib.core.files import OutputPathError
+
+            try:
+                return main(*args, **kwargs)
+            except KeyboardInterrupt:
+                print(f"{prog}: interrupted" + (f"; {interrupted}" if interrupted else ""), file=sys.stderr)
+                return 130
+            except OutputPathError as e:
+                print(f"{prog}: error: {e}", file=sys.stderr)
+                return 2
+            except OSError as e:
+                if e.errno not in _PATH_ERRNOS or e.filename is None:
+                    raise
+                print(f"{prog}: error: {e.filename}: {e.strerror}", file=sys.stderr)
                 return 2
 
         return run

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import json
+import math
 import os
+import shutil
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -75,11 +77,30 @@ def atomic_write(
         raise
 
 
+def _finite(obj: Any) -> Any:
+    """``obj`` with every NaN or infinite float as None: strict JSON has no NaN, and parsers other than
+    Python's reject the bare ``NaN`` that ``json.dumps`` writes by default."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite(v) for v in obj]
+    if hasattr(obj, "item") and getattr(obj, "ndim", None) == 0:  # a numpy or torch scalar
+        return _finite(obj.item())
+    return obj
+
+
+def dumps_json(obj: Any, indent: int | None = 2) -> str:
+    """Strict JSON text of ``obj``: non-finite numbers as ``null``, values JSON lacks (paths ...) as text."""
+    return json.dumps(_finite(obj), indent=indent, default=str, allow_nan=False)
+
+
 def write_json(path: str | os.PathLike, obj: Any) -> Path:
-    """``obj`` as indented JSON (values JSON lacks, such as paths, as their text), written atomically:
-    a reader beside a running job never sees half a file. No fsync: these are reports, not checkpoints."""
+    """``obj`` as indented strict JSON (:func:`dumps_json`), written atomically: a reader beside a running
+    job never sees half a file. No fsync: these are reports, not checkpoints."""
     with atomic_write(path, "w", encoding="utf-8", fsync=False) as f:
-        f.write(json.dumps(obj, indent=2, default=str) + "\n")
+        f.write(dumps_json(obj) + "\n")
     return Path(path)
 
 
@@ -172,3 +193,85 @@ def set_aside(path: str | os.PathLike, tag: str = "prev") -> Path | None:
             os.replace(path, target)
             return target
         n += 1
+
+
+# -- the output side: every command checks where it will write before any work starts ------------------------
+
+MIN_FREE_BYTES = 1 << 20  # below 1 MiB nothing a command writes fits (a label file, a small ONNX file does not)
+
+
+class OutputPathError(OSError):
+    """An output location a command cannot write to (a file in the way, no permission, a full disk): the
+    message names the path and the reason on one line."""
+
+
+def check_output_folder(path: str | os.PathLike, what: str = "output folder", min_free: int = MIN_FREE_BYTES) -> Path:
+    """Raise :class:`OutputPathError` unless ``path`` is a folder (or can become one) that takes new files.
+
+    Checked before any work starts, so that a long run cannot fail at its first write: the nearest
+    existing ancestor must be a folder, a probe file must be creatable in it (what an immutable or
+    read-only-mounted folder refuses even to root, for whom permission bits say nothing), and its
+    file system must have ``min_free`` bytes left. Creates nothing that stays.
+    """
+    path = Path(path)
+    existing = path
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    if not existing.is_dir():
+        where = "is a file" if existing == path else f"lies under {existing}, which is a file"
+        raise OutputPathError(f"{what} {path} {where}, not a folder")
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".uadlib-probe.", suffix=TEMP_SUFFIX, dir=existing)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as e:
+        raise OutputPathError(f"{what} {path}: cannot create files in {existing} ({e.strerror})") from None
+    free = shutil.disk_usage(existing).free
+    if free < min_free:
+        raise OutputPathError(f"{what} {path}: its disk is full ({free // 1024} KiB free)")
+    return path
+
+
+def check_run_name(name: str) -> str:
+    """A run folder's name is one path component: ``--name ../../x`` would write outside ``--project``."""
+    if not name or name in (".", "..") or "/" in name or os.sep in name or (os.altsep and os.altsep in name):
+        raise OutputPathError(f"run name {name!r} must be a plain folder name (no '/', not '.' or '..')")
+    return name
+
+
+class RunFolder:
+    """One run's folder, owned for the run's lifetime: checked, created (``exp``, ``exp2`` ...) and locked.
+
+    ``RunFolder(project, name, exist_ok)`` checks ``project`` (:func:`check_output_folder`) and ``name``
+    (:func:`check_run_name`), creates the folder (reused with ``exist_ok``) and takes its
+    :class:`RunLock`, so two runs never write one folder (:class:`RunDirLocked` names the owner). As a
+    context manager it releases the lock on exit; when the body fails (anything but an interrupt, whose
+    records stay), a folder this run created is removed again, so a failed run leaves nothing behind.
+    """
+
+    def __init__(self, project: str | os.PathLike, name: str, exist_ok: bool = False, what: str = "--project"):
+        check_run_name(name)
+        target = Path(project) / name
+        check_output_folder(target if exist_ok and target.is_dir() else project, what)
+        self.created = not (exist_ok and target.is_dir())
+        self.path = increment_path(target, exist_ok=exist_ok)
+        try:
+            self.lock = RunLock(self.path)
+        except RunDirLocked:
+            if self.created:
+                shutil.rmtree(self.path, ignore_errors=True)
+            raise
+
+    def discard(self) -> None:
+        """Remove the folder if this run created it (a run that produced nothing); release the lock."""
+        self.lock.release()
+        if self.created:
+            shutil.rmtree(self.path, ignore_errors=True)
+
+    def __enter__(self) -> RunFolder:
+        return self
+
+    def __exit__(self, exc_type: type[BaseException] | None, *exc: object) -> None:
+        if exc_type is not None and not issubclass(exc_type, KeyboardInterrupt):
+            self.discard()
+        self.lock.release()
