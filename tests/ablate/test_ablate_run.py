@@ -104,6 +104,8 @@ def test_interrupted_arm_continues_from_last_pt(tiny_data, tmp_path, monkeypatch
     with pytest.raises(KeyboardInterrupt):
         run(recipe, project=tmp_path / "runs", printer=lambda s: None)
     results = tmp_path / "runs" / "micro"
+    status = json.loads((results / "arms" / "base" / "status.json").read_text())
+    assert status["state"] == "interrupted"  # said by the arm itself, not guessed from a free lock
     assert _table_after_report(recipe, results)["base"]["status"] == "interrupted"
     monkeypatch.setattr(loop_module.EpochLoop, "run", original)
     run(recipe, project=tmp_path / "runs", printer=lambda s: None)

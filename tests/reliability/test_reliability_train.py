@@ -92,8 +92,7 @@ def test_the_lock_is_released_after_a_run_and_after_an_exception(tmp_path, tiny_
         raise KeyboardInterrupt
 
     monkeypatch.setattr(loop_module.EpochLoop, "run", boom)
-    with pytest.raises(KeyboardInterrupt):
-        main(args(tmp_path, tiny_yaml, uad_1cls, "name=r", "exist_ok=true"))
+    assert main(args(tmp_path, tiny_yaml, uad_1cls, "name=r", "exist_ok=true")) == 130  # Ctrl-C: one line
     RunLock(tmp_path / "runs" / "r").release()
 
 

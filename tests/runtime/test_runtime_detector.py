@@ -233,7 +233,7 @@ def test_foreign_python_literal_metadata(det_onnx, tmp_path, images):
 @pytest.mark.parametrize(
     "kwargs,match",
     [
-        (dict(imgsz=320), "exported for 160x160 input, imgsz=320x320 given"),
+        (dict(imgsz=320), r"exported for 160x160 input \(height x width, fixed\), imgsz=320 given; pass imgsz=160 "),
         (dict(task="obb"), "is a 'detect' model; task='obb' given"),
         (dict(conf=1.5), "conf must be a number in"),
         (dict(iou="high"), "iou must be a number in"),

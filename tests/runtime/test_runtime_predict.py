@@ -43,7 +43,8 @@ def test_folder_to_drawn_images_labels_and_json(capsys, source_dir, det_onnx, tm
     run = tmp_path / "exp"
     assert f"Results saved to {run}" in out and "images/s" in out and "1 skipped" in out
     assert "broken.jpg" in err and "skipped" in err and "Traceback" not in err
-    assert sorted(p.name for p in run.glob("*.*")) == ["a.jpg", "b.png", "c.png", "predictions.json"]
+    written = sorted(p.name for p in run.glob("*.*") if p.name != ".lock")  # .lock: the run's ownership
+    assert written == ["a.jpg", "b.png", "c.png", "predictions.json"]
     assert cv2.imread(str(run / "a.jpg")).shape == (200, 300, 3)
     assert sorted(p.name for p in (run / "labels").iterdir()) == ["a.txt", "b.txt", "c.txt"]
     records = json.loads((run / "predictions.json").read_text())
@@ -71,7 +72,8 @@ def test_next_free_run_name_is_the_engines(capsys, source_dir, det_onnx, tmp_pat
     )
     assert _run(capsys, *args)[0] == 0 and _run(capsys, *args)[0] == 0
     assert sorted(p.name for p in (tmp_path / "runs").iterdir()) == ["demo", "demo2"]
-    assert not any((tmp_path / "runs" / "demo").iterdir())  # nothing asked for, nothing written
+    # nothing asked for, nothing written (but the run's ownership record, .lock)
+    assert [p.name for p in (tmp_path / "runs" / "demo").iterdir()] == [".lock"]
 
 
 def test_checkpoint_and_onnx_write_the_same_labels(capsys, source_dir, det_pt, det_onnx, tmp_path, match):

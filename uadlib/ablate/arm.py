@@ -4,13 +4,16 @@ An arm is the unit of work (one process, one SLURM task, one torchrun job): it o
 ``RESULTS/arms/NAME`` through a lock file for as long as it runs, so two processes never write the
 same arm. Each seed is a ``uad-train`` run folder ``arms/NAME/seedK`` with ``ablate.json`` (the
 configuration's fingerprint), and ``eval.json`` once evaluated; the arm keeps ``profile.json`` and
-``status.json`` (done, failed with the error, or running). A finished seed is reused, an
-interrupted one resumes from its last.pt, and a seed whose recipe changed since is refused.
+``status.json`` (done, failed with the error, interrupted by Ctrl-C, or running). A finished seed is
+reused, an interrupted one resumes from its last.pt, and a seed whose recipe changed since is refused.
+A disk that takes no more files (full, read-only) stops the whole recipe rather than failing arm
+after arm.
 """
 
 from __future__ import annotations
 
 import csv
+import errno
 import json
 import os
 import socket
@@ -118,8 +121,9 @@ def run_arm(
     """Run arm ``name`` into ``results``; returns its status (``state``: done, failed or busy).
 
     A failure inside the arm (a model that does not build, a loss that diverges ...) is recorded in
-    ``status.json`` and ``error.txt`` and returned, not raised, so that the other arms go on. Under
-    torchrun every rank trains; rank 0 alone locks, evaluates, profiles and writes the status.
+    ``status.json`` and ``error.txt`` and returned, not raised, so that the other arms go on. Ctrl-C
+    and a full or read-only disk are recorded (``interrupted`` / ``failed``) and raised: they stop every
+    arm. Under torchrun every rank trains; rank 0 alone locks, evaluates, profiles and writes the status.
     """
     recipe.arm(name)  # an unknown arm is the caller's error: raise it
     folder = arm_dir(results, name)
@@ -130,6 +134,7 @@ def run_arm(
             lock = RunLock(folder)
         except RunDirLocked as e:
             return {"arm": name, "state": "busy", "error": str(e)}
+    stop: BaseException | None = None  # what ends the whole recipe, raised once the status says so
     try:
         status = {"arm": name, "state": "running", "pid": os.getpid(), "host": socket.gethostname()}
         if main:
@@ -145,16 +150,40 @@ def run_arm(
             if main and profile and (fresh or not (folder / "profile.json").is_file()):
                 profile_arm(recipe, name, results)
             status.update(state="done", error="")
-        except (Exception, torch.cuda.OutOfMemoryError) as e:  # not KeyboardInterrupt: a user stop stops all
+        except KeyboardInterrupt as e:  # a user stop stops all; the status says so, not "running" with a dead pid
+            status.update(state="interrupted", error="")
+            stop = e
+        except (Exception, torch.cuda.OutOfMemoryError) as e:
             status.update(state="failed", error=_one_line(e))
-            if main:
+            stop = e if out_of_room(e) else None  # a full or read-only disk: every other arm would fail alike
+            if main and stop is None:
                 (folder / "error.txt").write_text(traceback.format_exc(), encoding="utf-8")
         if main:
-            write_json(folder / "status.json", {**status, "finished": time.time()})
+            _write_status(folder, {**status, "finished": time.time()}, quiet=stop is not None)
+        if stop is not None:
+            raise stop
         return status
     finally:
         if lock is not None:
             lock.release()
+
+
+_NO_ROOM = frozenset(getattr(errno, n) for n in ("ENOSPC", "EDQUOT", "EROFS") if hasattr(errno, n))
+
+
+def out_of_room(error: BaseException) -> bool:
+    """Whether ``error`` (or the error it arose from) is a disk that takes no more files."""
+    cause = error if isinstance(error, OSError) else error.__context__
+    return isinstance(cause, OSError) and cause.errno in _NO_ROOM
+
+
+def _write_status(folder: Path, status: dict[str, Any], quiet: bool) -> None:
+    """status.json; ``quiet``: a failure to write it (the disk that stopped the arm is full) is not the news."""
+    try:
+        write_json(folder / "status.json", status)
+    except OSError:
+        if not quiet:
+            raise
 
 
 def _one_line(e: BaseException, limit: int = 300) -> str:

@@ -9,6 +9,7 @@ resumes it: finished seeds are reused, interrupted ones continue from their last
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import sys
 import time
@@ -24,8 +25,9 @@ from uadlib.ablate.plan import Settings, apply_settings, arm_config, make_settin
 from uadlib.ablate.progress import Progress, duration
 from uadlib.ablate.recipe import Recipe, RecipeError, parse_recipe, read_recipe
 from uadlib.ablate.table import collect, significance_lines, write_table
-from uadlib.core.files import RunDirLocked, RunLock, write_json
+from uadlib.core.files import RunDirLocked, RunLock, check_output_folder, check_run_name, write_json
 from uadlib.engine.data_setup import locate_data
+from uadlib.engine.distributed import select_device
 from uadlib.models.builder import ConfigError
 from uadlib.models.zoo import locate as locate_model
 
@@ -37,8 +39,11 @@ def load(recipe: Recipe | str | os.PathLike) -> Recipe:
     return recipe if isinstance(recipe, Recipe) else read_recipe(recipe)
 
 
-def preflight(recipe: Recipe, names: Sequence[str], settings: Settings) -> list[tuple[str, int, int]]:
-    """Resolve every arm's configuration before anything trains (a bad key stops the recipe, not one arm).
+def preflight(
+    recipe: Recipe, names: Sequence[str], settings: Settings, check_devices: bool = False
+) -> list[tuple[str, int, int]]:
+    """Resolve every arm's configuration before anything trains (a bad key stops the recipe, not one arm);
+    ``check_devices``: the arms' ``device`` keys too (not for a script that runs elsewhere).
 
     Returns the ``(arm, seed, epochs)`` units in run order.
     """
@@ -53,11 +58,36 @@ def preflight(recipe: Recipe, names: Sequence[str], settings: Settings) -> list[
         for seed in recipe.seeds:
             cfg = arm_config(recipe, arm, seed, settings)
             units.append((name, seed, int(cfg["epochs"])))
+        if check_devices:
+            check_device(cfg.get("device"), f"{recipe.source or recipe.name}: arm {name!r}: key 'device'")
         try:
             locate_data(cfg["data"])  # a misspelt dataset stops the recipe here, not every arm in turn
         except FileNotFoundError as e:
             raise RecipeError(f"{recipe.source or recipe.name}: arm {name!r}: {e}") from None
     return units
+
+
+def _results_dir(
+    recipe: Recipe, settings: Settings, project: str | os.PathLike, name: str | None, check: bool = True
+) -> Path:
+    """The results folder; ``check``: refuse one that cannot take files now, before any arm starts
+    (:class:`uadlib.core.files.OutputPathError`), and a ``--name`` that leaves ``--project``."""
+    if name is not None:
+        check_run_name(name)
+    results = results_dir(recipe, settings, project, name)
+    if check:
+        check_output_folder(results, "--project")
+    return results
+
+
+def check_device(device: str | None, what: str = "--device") -> None:
+    """A device is checked once, before any arm starts: a missing GPU would otherwise fail every arm."""
+    if device in (None, ""):
+        return
+    try:
+        select_device(device)
+    except ValueError as e:
+        raise RecipeError(f"{what}: {e}") from None
 
 
 def _save_state(recipe: Recipe, results: Path, settings: Settings) -> None:
@@ -111,9 +141,11 @@ def run(
     recipe = load(recipe)
     settings = make_settings(recipe, quick, paper_data, overrides, seeds)
     recipe = apply_settings(recipe, settings)
-    results = results_dir(recipe, settings, project, name)
+    results = _results_dir(recipe, settings, project, name, check=not report)
     names = [recipe.arm(arm).name] if arm else [a.name for a in recipe.arms]
-    units = preflight(recipe, names, settings)
+    if not report:
+        check_device(device)
+    units = preflight(recipe, names, settings, check_devices=device is None and not report)
     if int(os.environ.get("RANK", "0")) != 0:  # a torchrun rank besides 0: train, leave the rest to rank 0
         run_arm(recipe, names[0], results, settings, threads=threads, device=device, profile=False)
         return results
@@ -199,12 +231,23 @@ def _pool(
                     del running[name]
                     out.append(_after_child(results, name, proc.returncode))
     finally:  # interrupted: stop the children this pool started, and only them
-        for proc, _ in running.values():
-            proc.terminate()
-        for proc, log in running.values():
-            proc.wait()
-            log.close()
+        _stop_children(running)
     return out
+
+
+def _stop_children(running: dict[str, tuple[subprocess.Popen, Any]], grace_s: float = 60.0) -> None:
+    """Interrupt the children still running as Ctrl-C would: each marks its arm interrupted and exits
+    quietly (:mod:`uadlib.ablate.worker`); one that does not within ``grace_s`` is killed."""
+    for proc, _ in running.values():
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+    for proc, log in running.values():
+        try:
+            proc.wait(timeout=grace_s)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+        log.close()
 
 
 def _after_child(results: Path, name: str, returncode: int) -> dict[str, Any]:
@@ -254,7 +297,7 @@ def emit(
     settings = make_settings(recipe, quick, paper_data, overrides, seeds)
     recipe = apply_settings(recipe, settings)
     preflight(recipe, [a.name for a in recipe.arms], settings)
-    results = results_dir(recipe, settings, project, name)
+    results = _results_dir(recipe, settings, project, name)
     results.mkdir(parents=True, exist_ok=True)
     _save_state(recipe, results, settings)
     ref = recipe.source

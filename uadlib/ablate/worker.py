@@ -2,19 +2,45 @@
 
 ``python -m uadlib.ablate.worker RESULTS ARM [--threads N] [--device D]``; the recipe and its way of
 running come from ``RESULTS/ablate.json``. Exit status 0 when the arm is done, 1 when it failed or
-another process holds it. Profiling is left to the parent, which times every arm with no training
-running beside it.
+another process holds it, 130 when it was interrupted. Profiling is left to the parent, which times
+every arm with no training running beside it.
+
+Ctrl-C (SIGINT, which a terminal sends the parent and its children alike) and SIGTERM mark the arm
+``interrupted`` in its ``status.json`` and end the child quietly with exit status 130: the parent
+says the one line the user sees.
 """
 
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 
 
+def _interrupt(signum: int, frame: object) -> None:
+    """The first SIGINT or SIGTERM stops the arm as Ctrl-C does; later ones (the parent passes the
+    user's on) are ignored, so that the arm's status is written whole."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    raise KeyboardInterrupt
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    signal.signal(signal.SIGINT, _interrupt)
+    signal.signal(signal.SIGTERM, _interrupt)
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:
+        print("interrupted", flush=True)
+        return 130
+    except OSError as e:  # a full or read-only disk (run_arm raises it after recording the arm failed)
+        print(f"{e.filename or ''}: {e.strerror or e}", flush=True)
+        return 1
+
+
+def _main(argv: Sequence[str] | None) -> int:
     ap = argparse.ArgumentParser(prog="python -m uadlib.ablate.worker")
     ap.add_argument("results")
     ap.add_argument("arm")

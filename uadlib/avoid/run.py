@@ -28,10 +28,13 @@ class StereoRun:
     pipeline: AvoidancePipeline
     live: bool
     total: int | None  # frames to come, when known
+    closed: bool = False
 
     def close(self) -> None:
-        if self.live:
+        """Close a live input (once: the run and its caller may both close it)."""
+        if self.live and not self.closed:
             self.pairs.close()  # type: ignore[attr-defined]
+        self.closed = True
 
 
 def _required(value: str | None, key: str) -> str:

@@ -13,7 +13,9 @@ from __future__ import annotations
 import sys
 from collections.abc import Sequence
 
-from uadlib.cli.args import OneLineParser, needs_training_packages, positive_int
+from uadlib.cli.args import OneLineParser, guarded, needs_training_packages, positive_int
+
+PROG = "uad-ablate"
 
 EPILOG = """\
 Running a recipe again resumes it: finished arms are reused, interrupted ones continue from their
@@ -25,7 +27,7 @@ Recipe format and outputs: docs/ablate.md.
 
 def build_parser() -> OneLineParser:
     ap = OneLineParser(
-        prog="uad-ablate",
+        prog=PROG,
         description="Train, evaluate and profile every arm of an ablation recipe; write its table.",
         epilog=EPILOG,
     )
@@ -56,7 +58,8 @@ def build_parser() -> OneLineParser:
     return ap
 
 
-@needs_training_packages("uad-ablate")
+@needs_training_packages(PROG)
+@guarded(PROG, interrupted="run the same command again to resume (finished arms are kept)")
 def main(argv: Sequence[str] | None = None) -> int:
     ap = build_parser()
     ns = ap.parse_args(argv)

@@ -147,7 +147,8 @@ _PATH_ERRNOS = frozenset(
 def guarded(prog: str, interrupted: str = "") -> Callable[[Callable[P, int]], Callable[P, int]]:
     """Decorate a command's ``main`` with the guarantees every command gives, in one place.
 
-    - Ctrl-C: one line ``PROG: interrupted[; HINT]`` and exit status 130; the command's own
+    - Ctrl-C: one line ``PROG: interrupted[; HINT]`` and exit status 130 (HINT: the interrupt's own text
+      when a command raised one naming its run, else ``interrupted``); the command's own
       ``finally`` blocks have closed its records and marked its state files by then.
     - An output location that cannot be written (:class:`uadlib.core.files.OutputPathError`, from the
       checks made before any work) or a write that fails on the way (disk full, read-only, no
@@ -162,8 +163,9 @@ def guarded(prog: str, interrupted: str = "") -> Callable[[Callable[P, int]], Ca
 
             try:
                 return main(*args, **kwargs)
-            except KeyboardInterrupt:
-                print(f"{prog}: interrupted" + (f"; {interrupted}" if interrupted else ""), file=sys.stderr)
+            except KeyboardInterrupt as e:
+                hint = str(e) or interrupted  # a command may raise its own, naming its run folder
+                print(f"{prog}: interrupted" + (f"; {hint}" if hint else ""), file=sys.stderr)
                 return 130
             except OutputPathError as e:
                 print(f"{prog}: error: {e}", file=sys.stderr)

@@ -27,7 +27,7 @@ from uadlib.cli.args import (
     add_backend_arguments,
     add_run_folder_arguments,
     finish_frames_run,
-    make_run_folder,
+    guarded,
     non_negative_int,
     one_line,
     positive_int,
@@ -80,11 +80,17 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
-def _settings(args):
-    """The settings file (or the defaults) with the command line's values on top."""
+def _settings(args, ap: argparse.ArgumentParser | None = None):
+    """The settings file (or the defaults) with the command line's values on top; a ``--kind`` that names
+    no obstacle kind of the settings is a command-line error (``ap``)."""
     from uadlib.avoid.settings import load_avoid_settings, replace_section
 
     settings = load_avoid_settings(args.config)
+    known = settings.planner.kinds.names
+    unknown = [(name, kind) for name, kind in args.kind if kind not in known]
+    if unknown and ap is not None:  # told by the parser, in its one-line form, before anything is loaded
+        name, kind = unknown[0]
+        ap.error(f"argument --kind: {name}={kind}: {kind!r} is not an obstacle kind ({', '.join(known)})")
     settings = replace_section(settings, "camera", left=args.left, right=args.right, calib=args.calib)
     settings = replace_section(settings, "detector", model=args.model, conf=args.conf, iou=args.iou)
     settings = replace_section(settings, "detector", threads=args.threads)
@@ -160,54 +166,92 @@ def _open_vehicle(settings):
 
 
 def _keep_settings(settings, save_dir: Path) -> None:
+    from uadlib.core.files import atomic_write
     from uadlib.core.settings import dump_settings
 
-    (save_dir / "config.yaml").write_text(dump_settings(settings), encoding="utf-8")
+    with atomic_write(save_dir / "config.yaml", "w", encoding="utf-8", fsync=False) as f:
+        f.write(dump_settings(settings))
 
 
-def _run(args, settings) -> tuple[dict, Path, bool]:
-    from uadlib.avoid.run import make_detector, open_stereo_run, run_stereo
+def check_kind_classes(kinds: list[tuple[str, str]], detector, model: str | None) -> None:
+    """Every class name of ``--kind CLASS=KIND`` must be one of the model's classes (case-insensitive, as
+    the planner matches them); raises ``RuntimeInputError`` naming the model's classes otherwise."""
+    from uadlib.runtime import RuntimeInputError
 
+    names = [str(n) for n in getattr(detector, "names", None) or []]
+    known = {n.strip().lower() for n in names}
+    for name, kind in kinds:
+        if name.strip().lower() not in known:
+            raise RuntimeInputError(
+                f"--kind {name}={kind}: the model {model} has no class {name!r} (its classes: {', '.join(names)})"
+            )
+
+
+def _run(args, settings) -> int:
+    """Open the input and the model (a bad one fails before the run folder is made), then run into the
+    run folder, which this run owns (its lock) until it ends and which goes again when the run fails."""
+    from uadlib.avoid.run import make_detector, open_stereo_run
+
+    camera = settings.camera
+    if args.sim:
+        detector = None if args.truth else make_detector(settings)
+        if detector is not None:
+            check_kind_classes(args.kind, detector, settings.detector.model)
+        fly = lambda save_dir: _fly(args, settings, save_dir, detector)  # noqa: E731
+        return _in_run_folder(args, settings, fly, "the simulated flight")
+    run = open_stereo_run(settings, warn=_warn)
     vehicle = None
     try:
-        if args.sim:
-            detector = None if args.truth else make_detector(settings)  # a bad model fails before a run folder
-            save_dir, created = make_run_folder(args)
-            _keep_settings(settings, save_dir)
-            return _fly(args, settings, save_dir, detector), save_dir, created
-        run = open_stereo_run(settings, warn=_warn)  # a bad input fails here, before a run folder is made
-        try:
-            vehicle = _open_vehicle(settings)
-            save_dir, created = make_run_folder(args)
-            _keep_settings(settings, save_dir)
-        except BaseException:
-            run.close()
-            raise
-        summary = run_stereo(
-            run,
-            save_dir,
-            model=settings.detector.model,
-            draw=not args.no_draw,
-            video=args.video,
-            max_frames=args.max_frames,
-            vehicle=vehicle,
-            on_record=lambda record: _emit(record, args.quiet),
-            progress=None if args.quiet else PROG,
-            warn=_warn,
+        check_kind_classes(args.kind, run.pipeline.detector, settings.detector.model)
+        vehicle = _open_vehicle(settings)
+        return _in_run_folder(
+            args,
+            settings,
+            lambda save_dir: _stereo(args, settings, run, save_dir, vehicle),
+            f"{camera.left} / {camera.right or '(side by side)'}",
         )
-        return summary, save_dir, created
     finally:
+        run.close()
         if vehicle is not None:
             vehicle.close()
 
 
+def _stereo(args, settings, run, save_dir: Path, vehicle) -> dict:
+    from uadlib.avoid.run import run_stereo
+
+    return run_stereo(
+        run,
+        save_dir,
+        model=settings.detector.model,
+        draw=not args.no_draw,
+        video=args.video,
+        max_frames=args.max_frames,
+        vehicle=vehicle,
+        on_record=lambda record: _emit(record, args.quiet),
+        progress=None if args.quiet else PROG,
+        warn=_warn,
+    )
+
+
+def _in_run_folder(args, settings, body, source: str) -> int:
+    """``body(save_dir)`` (the run: its summary) in the locked run folder; the report and exit status."""
+    from uadlib.core.files import RunFolder
+    from uadlib.runtime.writers import named_errors
+
+    with RunFolder(args.project, args.name, exist_ok=args.exist_ok) as folder, named_errors(folder.path):
+        _keep_settings(settings, folder.path)
+        summary = body(folder.path)
+        return finish_frames_run(PROG, summary, format_summary(summary), folder.path, folder.created, source)
+
+
+@guarded(PROG, "the records written so far are closed")
 def main(argv: list[str] | None = None) -> int:
     ap = build_parser()
     args = ap.parse_args(argv)
     from uadlib.core.settings import SettingsError, dump_settings
 
     try:
-        settings = _settings(args)
+        settings = _settings(args, ap)
     except SettingsError as e:
         print(f"{PROG}: {one_line(e)}", file=sys.stderr)
         return 2
@@ -215,21 +259,21 @@ def main(argv: list[str] | None = None) -> int:
         print(dump_settings(settings), end="")
         return 0
     _check(args, settings, ap)
+    from uadlib.core.files import RunDirLocked, check_output_folder, check_run_name
     from uadlib.runtime import RuntimeInputError
     from uadlib.stereo import CalibrationFileError
     from uadlib.vehicle import MavlinkUnavailable
 
+    check_run_name(args.name)
+    check_output_folder(args.project, "--project")  # before any work: a run cannot fail at its first write
     try:
-        summary, save_dir, created = _run(args, settings)
+        return _run(args, settings)
     except (RuntimeInputError, CalibrationFileError, FileNotFoundError, MavlinkUnavailable) as e:
         print(f"{PROG}: {one_line(e)}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print(f"{PROG}: interrupted; the records written so far are closed", file=sys.stderr)
-        return 130
-    camera = settings.camera
-    source = "the simulated flight" if args.sim else f"{camera.left} / {camera.right or '(side by side)'}"
-    return finish_frames_run(PROG, summary, format_summary(summary), save_dir, created, source)
+    except RunDirLocked as e:
+        print(f"{PROG}: error: {e}", file=sys.stderr)
+        return 2
 
 
 def format_summary(summary: dict) -> str:

@@ -16,7 +16,7 @@ import sys
 import warnings
 from collections.abc import Sequence
 
-from uadlib.cli.args import OneLineParser, needs_training_packages, positive_int
+from uadlib.cli.args import OneLineParser, guarded, needs_training_packages, positive_int
 
 PROG = "uad-export"
 
@@ -130,10 +130,14 @@ def _one_line(e: Exception) -> str:
 
 
 @needs_training_packages(PROG)
+@guarded(PROG)  # an output that cannot be written: one line, exit 2 (the previous file is kept)
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     imgsz = _imgsz(parser, args.imgsz)
+    if args.out is not None and os.path.isdir(args.out):  # --out names the file (the library takes a folder too)
+        print(f"{PROG}: error: --out {args.out} is a folder; give the file to write (NAME.onnx)", file=sys.stderr)
+        return 2
     if args.int8 and not args.calib:
         print(f"{PROG}: --int8 needs calibration images: add --calib DATA.yaml", file=sys.stderr)
         return 2
@@ -218,6 +222,9 @@ def _openvino(onnx_path) -> int:
     except VerificationError as e:
         print(f"{PROG}: OpenVINO IR verification failed: {_one_line(e)}", file=sys.stderr)
         return 1
+    except ValueError as e:  # a folder where the IR's files go
+        print(f"{PROG}: {_one_line(e)}", file=sys.stderr)
+        return 2
     rel = ", ".join(f"{k} {v:.2g}" for k, v in record["relative_error"].items())
     bound = f" (bound {record['tolerance']:g})" if "tolerance" in record else ""
     print(f"  OpenVINO IR {xml} (+ {xml.with_suffix('.bin').name}), OpenVINO {record['openvino'].split('-')[0]}")

@@ -9,8 +9,9 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
-from uadlib.cli.args import OneLineParser, non_negative_int
+from uadlib.cli.args import OneLineParser, guarded, non_negative_int
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -20,8 +21,12 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+@guarded("uad-mission")
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    from uadlib.core.files import check_output_folder
+
+    check_output_folder(Path(args.out).parent, "--out's folder")  # before the missions are simulated
     from uadlib.sim.mission.loop import mission_summary, mission_variants, run_mission
     from uadlib.sim.mission.plots import plot_missions
 

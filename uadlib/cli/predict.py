@@ -14,7 +14,14 @@ import sys
 import warnings
 from pathlib import Path
 
-from uadlib.cli.args import OneLineParser, add_backend_arguments, add_run_folder_arguments, positive_int, unit_interval
+from uadlib.cli.args import (
+    OneLineParser,
+    add_backend_arguments,
+    add_run_folder_arguments,
+    guarded,
+    positive_int,
+    unit_interval,
+)
 
 PROG = "uad-predict"
 
@@ -112,37 +119,58 @@ def build_detector(args):
     raise RuntimeInputError(f"--model {model}: expected a .onnx file or a .pt checkpoint (or an OpenVINO IR .xml)")
 
 
+@guarded(PROG, "the records written so far are closed")
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    from uadlib.core.files import increment_path
+    from uadlib.core.files import RunDirLocked, check_output_folder, check_run_name
     from uadlib.runtime import RuntimeInputError
-    from uadlib.runtime.predict import predict_source
-    from uadlib.runtime.sources import resolve_source
 
-    def warn(message: str) -> None:
-        from tqdm import tqdm
-
-        tqdm.write(f"{PROG}: warning: {message}", file=sys.stderr)
-
+    check_run_name(args.name)
+    check_output_folder(args.project, "--project")  # before any work: a run cannot fail at its first write
     live = None
     try:
         live = _open_live(args.source, warn)  # a live source must deliver a first frame
-        if live is None:
-            resolve_source(args.source)  # a bad source fails before the model loads
-        with warnings.catch_warnings(record=True) as caught:  # e.g. imgsz rounded up to the stride
-            warnings.simplefilter("always")
-            detector = build_detector(args)
-        for w in caught:
-            warn(str(w.message))
-        if hasattr(detector, "describe") and not args.quiet:
-            print(f"{PROG}: {detector.describe()}", file=sys.stderr)
-        save_dir = increment_path(Path(args.project) / args.name, exist_ok=args.exist_ok)
+        return _run(args, live)
+    except RuntimeInputError as e:
+        print(f"{PROG}: {e}", file=sys.stderr)
+        return 2
+    except RunDirLocked as e:
+        print(f"{PROG}: error: {e}", file=sys.stderr)
+        return 2
+    finally:
         if live is not None:
-            return _finish_live(args, detector, live, save_dir, warn)
+            live.close()
+
+
+def warn(message: str) -> None:
+    from tqdm import tqdm
+
+    tqdm.write(f"{PROG}: warning: {message}", file=sys.stderr)
+
+
+def _run(args, live) -> int:
+    """Check the source, load the model, then predict into the run folder, which this run owns (its lock)
+    until it ends and which is taken away again when the run fails or predicts nothing."""
+    from uadlib.core.files import RunFolder
+    from uadlib.runtime.predict import predict_source
+    from uadlib.runtime.sources import resolve_source
+
+    if live is None:
+        resolve_source(args.source)  # a bad source fails before the model loads
+    with warnings.catch_warnings(record=True) as caught:  # e.g. imgsz rounded up to the stride
+        warnings.simplefilter("always")
+        detector = build_detector(args)
+    for w in caught:
+        warn(str(w.message))
+    if hasattr(detector, "describe") and not args.quiet:
+        print(f"{PROG}: {detector.describe()}", file=sys.stderr)
+    with RunFolder(args.project, args.name, exist_ok=args.exist_ok) as run:
+        if live is not None:
+            return _finish_live(args, detector, live, run, warn)
         summary = predict_source(
             detector,
             args.source,
-            save_dir,
+            run.path,
             save_txt=args.save_txt,
             save_conf=args.save_conf,
             save_json=args.save_json,
@@ -150,22 +178,12 @@ def main(argv: list[str] | None = None) -> int:
             progress=not args.quiet,
             warn=warn,
         )
-    except RuntimeInputError as e:
-        print(f"{PROG}: {e}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print(f"{PROG}: interrupted", file=sys.stderr)
-        return 130
-    finally:
-        if live is not None:
-            live.close()
-    print(summary)
-    if summary.frames == 0:
-        if save_dir.is_dir() and not any(save_dir.iterdir()):
-            save_dir.rmdir()  # nothing was predicted: no empty run folder left behind
-        print(f"{PROG}: none of the {len(summary.skipped)} images could be read", file=sys.stderr)
-        return 2
-    print(f"Results saved to {save_dir}")
+        print(summary)
+        if summary.frames == 0:
+            run.discard()  # nothing was predicted: no run folder left behind
+            print(f"{PROG}: none of the {len(summary.skipped)} images could be read", file=sys.stderr)
+            return 2
+    print(f"Results saved to {run.path}")
     return 0
 
 
@@ -184,14 +202,14 @@ def _open_live(source: str, warn):
     return live
 
 
-def _finish_live(args, detector, live, save_dir: Path, warn) -> int:
+def _finish_live(args, detector, live, run, warn) -> int:
     """Predict on the live source until it ends, ``--max-frames`` or Ctrl-C (exit 130); records closed."""
     from uadlib.runtime.live import predict_live
 
     summary, stats = predict_live(
         detector,
         live,
-        save_dir,
+        run.path,
         save_txt=args.save_txt,
         save_conf=args.save_conf,
         save_json=args.save_json,
@@ -201,13 +219,15 @@ def _finish_live(args, detector, live, save_dir: Path, warn) -> int:
     )
     print(summary)
     print(f"{stats['source']}: {stats['dropped']} frames dropped for newer ones, {stats['reconnects']} reconnects")
-    print(f"Results saved to {save_dir}")
     if stats["interrupted"]:
+        print(f"Results saved to {run.path}")
         print(f"{PROG}: interrupted; the records written so far are closed", file=sys.stderr)
         return 130
     if summary.frames == 0:
+        run.discard()
         print(f"{PROG}: {stats['source']} gave no frame ({stats['gave_up'] or 'ended'})", file=sys.stderr)
         return 2
+    print(f"Results saved to {run.path}")
     return 0
 
 

@@ -11,8 +11,9 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Sequence
+from pathlib import Path
 
-from uadlib.cli.args import OneLineParser, non_negative_int, positive_int, unit_interval
+from uadlib.cli.args import OneLineParser, guarded, non_negative_int, positive_int, unit_interval
 
 KINDS = ("uad", "landing", "flight", "pursuit", "pursuit-sequences")
 
@@ -60,9 +61,13 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+@guarded("uad-synth", "nothing was kept (a dataset is written beside its folder, then moved into place)")
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    from uadlib.core.files import check_output_folder
+
+    check_output_folder(Path(args.out).parent, "OUT's parent")  # before any image is rendered
     from uadlib.data.synth import make_flight_dataset, make_landing_dataset, make_pursuit_dataset, make_uad_dataset
 
     if args.merge_classes and args.kind not in ("uad", "flight"):

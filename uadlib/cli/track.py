@@ -24,6 +24,7 @@ from uadlib.cli.args import (
     add_backend_arguments,
     add_run_folder_arguments,
     finish_frames_run,
+    guarded,
     one_line,
     positive_int,
     unit_interval,
@@ -149,6 +150,7 @@ def _run(args, settings):
             vehicle.close()
 
 
+@guarded(PROG, "the records written so far are closed")
 def main(argv: list[str] | None = None) -> int:
     ap = build_parser()
     args = ap.parse_args(argv)
@@ -163,9 +165,12 @@ def main(argv: list[str] | None = None) -> int:
         print(dump_settings(settings), end="")
         return 0
     _check(settings, ap)
+    from uadlib.core.files import RunDirLocked, check_output_folder, check_run_name
     from uadlib.runtime import RuntimeInputError
     from uadlib.vehicle import MavlinkUnavailable
 
+    check_run_name(args.name)
+    check_output_folder(args.project, "--project")  # before the vehicle link is opened
     try:
         run = _run(args, settings)
     except TrackerUnavailable as e:
@@ -174,9 +179,9 @@ def main(argv: list[str] | None = None) -> int:
     except (RuntimeInputError, FileNotFoundError, MavlinkUnavailable) as e:
         print(f"{PROG}: {one_line(e)}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print(f"{PROG}: interrupted; the records written so far are closed", file=sys.stderr)
-        return 130
+    except RunDirLocked as e:
+        print(f"{PROG}: error: {e}", file=sys.stderr)
+        return 2
     source = settings.input.video
     return finish_frames_run(PROG, run.summary, format_summary(run.summary), run.save_dir, run.created, source)
 

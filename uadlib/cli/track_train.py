@@ -17,6 +17,7 @@ import sys
 from uadlib.cli.args import (
     OneLineParser,
     add_run_folder_arguments,
+    guarded,
     needs_training_packages,
     non_negative_int,
     positive_int,
@@ -84,6 +85,7 @@ def _main(args) -> int:
 
 
 @needs_training_packages(PROG)
+@guarded(PROG, interrupted="continue with --resume RUN (weights/last.pt holds the last saved step)")
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from uadlib.core.files import RunDirLocked
@@ -93,9 +95,6 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, FileNotFoundError, RunDirLocked) as e:
         print(f"{PROG}: {str(e).splitlines()[0] if str(e) else type(e).__name__}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print(f"{PROG}: interrupted; continue with --resume", file=sys.stderr)
-        return 130
 
 
 if __name__ == "__main__":

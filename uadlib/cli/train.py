@@ -14,7 +14,9 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from uadlib.cli.args import OneLineParser, needs_training_packages, one_line
+from uadlib.cli.args import OneLineParser, guarded, needs_training_packages, one_line
+
+PROG = "uad-train"
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -34,7 +36,8 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-@needs_training_packages("uad-train")
+@needs_training_packages(PROG)
+@guarded(PROG, interrupted="no epoch had finished: nothing to resume")
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     ns = parser.parse_args(argv)
@@ -68,7 +71,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         if trainer.finished:
             trainer.fit()  # says the run is complete; nothing is trained or validated again
             return 0
-        run_dir = trainer.fit()
+        try:
+            run_dir = trainer.fit()
+        except KeyboardInterrupt:
+            if trainer.run_dir is None or not (trainer.run_dir / "weights" / "last.pt").is_file():
+                raise
+            # the hint names this run's folder (guarded prints it)
+            raise KeyboardInterrupt(
+                f"continue with uad-train --resume {trainer.run_dir} (last.pt holds the last finished epoch)"
+            ) from None
     except (TrainConfigError, ConfigError, DatasetYAMLError, FileNotFoundError, RunDirLocked) as e:
         print(f"uad-train: error: {one_line(e)}", file=sys.stderr)
         return 2

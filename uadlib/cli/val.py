@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING
 from uadlib.cli.args import (
     OneLineParser,
     add_backend_arguments,
+    guarded,
     needs_training_packages,
     non_negative_int,
     positive_int,
@@ -29,7 +30,10 @@ EPILOG = """\
 defaults: a .pt checkpoint from uad-train is evaluated on its training data (the dataset YAML it
 recorded) and as single-class when it was trained with single_cls; an ONNX file or a checkpoint
 without that record uses the synthetic UAD set (4 classes). Exit status 2: unreadable model or
-data, an empty split, or class counts that differ (the message names both).
+data, an empty split, class counts that differ (the message names both), labels of another task
+than the model's (5-column boxes for an OBB model, 9-column corners for a detect model), an --imgsz
+other than an exported file's fixed size, or an action network instead of a detector. A split with no
+labelled object is evaluated with a warning.
 """
 
 
@@ -56,9 +60,10 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--split", default="val", choices=("train", "val", "test"))
     ap.add_argument(
         "--imgsz",
-        type=positive_int,
+        type=image_size,
         default=None,
-        help="input size (default: the ONNX file's, else the checkpoint's training imgsz, else 640)",
+        help="input size: N, or H,W (also HxW) for a rectangular one (default: the ONNX file's, else the "
+        "checkpoint's training imgsz, else 640)",
     )
     ap.add_argument("--batch", type=positive_int, default=16)
     ap.add_argument("--conf", type=unit_interval, default=0.001, help="confidence threshold before NMS")
@@ -80,11 +85,27 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+def image_size(text: str) -> int | tuple[int, int]:
+    """An argument type: ``N`` (a square input) or ``H,W`` / ``HxW`` (height, width), positive integers."""
+    parts = text.lower().replace("x", ",").split(",")
+    try:
+        sides = [int(p) for p in parts]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected N or H,W (positive integers), got {text!r}") from None
+    if len(sides) not in (1, 2) or min(sides) < 1:
+        raise argparse.ArgumentTypeError(f"expected N or H,W (positive integers), got {text!r}")
+    return sides[0] if len(sides) == 1 else (sides[0], sides[1])
+
+
+def _size_at_least(size: int | tuple[int, int] | None, least: int) -> bool:
+    return size is None or min(size if isinstance(size, tuple) else (size,)) >= least
+
+
 def _check_args(args: argparse.Namespace) -> str | None:
     """The first option out of range that its argument type cannot check, as a one-line message (None when all
     are usable)."""
     checks = [
-        ("--imgsz", args.imgsz, args.imgsz is None or args.imgsz >= 32, "an integer >= 32"),
+        ("--imgsz", args.imgsz, _size_at_least(args.imgsz, 32), "N or H,W, integers >= 32"),
         ("--protocol", repr(args.protocol), args.protocol in PROTOCOLS, f"one of {', '.join(PROTOCOLS)}"),
     ]
     for flag, value, ok, expected in checks:
@@ -94,12 +115,17 @@ def _check_args(args: argparse.Namespace) -> str | None:
 
 
 @needs_training_packages("uad-val")
+@guarded("uad-val", "nothing was written (the results are written at the end)")
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     problem = _check_args(args)
     if problem:
         print(f"uad-val: {problem}", file=sys.stderr)
         return 2
+    from uadlib.core.files import check_output_folder, check_run_name
+
+    check_run_name(args.name)  # before any work: an evaluation cannot fail at its first write
+    check_output_folder(args.project, "--project")
     # lazy: the torch-backed library loads after parsing (see _load)
     from uadlib.engine.distributed import select_device
 
@@ -119,12 +145,20 @@ def main(argv: list[str] | None = None) -> int:
 
 def _run(args: argparse.Namespace) -> int:
     from uadlib.engine.checkpoints import load_error_text
-    from uadlib.engine.evaluate import build_loader, evaluate, resolve_inputs
+    from uadlib.engine.evaluate import build_loader, empty_set_note, evaluate, resolve_inputs
     from uadlib.engine.validator import ClassCountMismatch
 
     try:
         inputs = resolve_inputs(
-            args.model, args.data, args.imgsz, args.split, args.single_cls, args.device, args.backend, args.precision
+            args.model,
+            args.data,
+            args.imgsz,
+            args.split,
+            args.single_cls,
+            args.device,
+            args.backend,
+            args.precision,
+            size_flag="--imgsz",
         )
     except ClassCountMismatch as e:  # the message names the data's classes
         hint = "pass --single-cls to evaluate every class as one, or a --data with the model's classes"
@@ -138,6 +172,9 @@ def _run(args: argparse.Namespace) -> int:
     loader = build_loader(inputs, args.batch, args.workers)  # unusable images: main() reports them
     n_images = len(loader.dataset)  # type: ignore[arg-type]  # a YOLODataset: sized
     print(f"uad-val: {inputs.describe(n_images)}")  # before the evaluation, which may take a while
+    empty = empty_set_note(inputs, loader)
+    if empty:  # mAP 0 over nothing is no result: said before the table, which still follows
+        print(f"uad-val: warning: {empty}", file=sys.stderr)
     results = evaluate(
         inputs,
         loader,

@@ -72,8 +72,13 @@ def atomic_write(
             if fsync:
                 os.fsync(fh.fileno())
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as e:
         Path(tmp).unlink(missing_ok=True)
+        # a failed write (disk full) names no file, and torch.save turns it into a RuntimeError whose
+        # context is the OSError: name the file, so that the command can say which write failed
+        cause = e if isinstance(e, OSError) else e.__context__
+        if isinstance(cause, OSError) and cause.errno and cause.filename is None:
+            raise OSError(cause.errno, cause.strerror, str(path)) from e
         raise
 
 

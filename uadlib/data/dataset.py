@@ -14,6 +14,7 @@ import torch
 from torch.utils.data import Dataset
 
 from uadlib.core.boxes import corners2xywhr, corners2xyxy, xywh2xyxy, xywhr2corners, xyxy2corners
+from uadlib.core.compat import ModelMismatch, label_task_problem
 from uadlib.core.images import read_image
 from uadlib.data.augment.affine import random_affine
 from uadlib.data.augment.defaults import merge_hyp
@@ -24,6 +25,7 @@ from uadlib.data.augment.photometric import augment_hsv, flip_ud, mixup_images
 from .augment import flip_lr, letterbox
 from .augment.affine import corner_area
 from .dataset_yaml import resolve_images
+from .labels import label_columns
 from .scan import scan_dataset
 
 MAX_LOAD_RETRIES = 10
@@ -48,6 +50,13 @@ class YOLODataset(Dataset):
         cache_images: keep the resized images in memory (small data sets).
         seed: seed of the augmentation RNG (worker processes reseed it, see ``build_dataloader``).
         name: shown in the report; verbose: print the report summary once.
+        shape: the (h, w) each unaugmented sample outside rect mode is letterboxed to (an exported
+            model's fixed rectangular input); default ``(imgsz, imgsz)``. Images are resized to the
+            long side ``imgsz`` first.
+
+    Raises:
+        ValueError: no usable image; :class:`~uadlib.core.compat.ModelMismatch` (a ValueError) when the
+        labels are of the other task (5-column boxes for ``obb``, 9-column corners for ``detect``).
 
     Attributes:
         im_files, labels (per image: ``cls`` (n, 1) and ``bboxes`` (n, 4) xywh or (n, 5) xywhr,
@@ -78,6 +87,7 @@ class YOLODataset(Dataset):
         seed: int = 0,
         name: str | None = None,
         verbose: bool = True,
+        shape: tuple[int, int] | None = None,
     ) -> None:
         if task not in ("detect", "obb"):
             raise ValueError(f"task must be 'detect' or 'obb', got {task!r}")
@@ -93,6 +103,10 @@ class YOLODataset(Dataset):
             print(self.report.summary("from the label cache" if self.from_cache else ""))
         if len(records["im_files"]) == 0:
             raise ValueError(f"{name}: none of the {len(images)} images is usable:\n{self.report.summary()}")
+        problem = label_task_problem(task, label_columns(records["label_files"]), f"{name} labels")
+        if problem:  # every label would be dropped (obb) or read as a polygon (detect): refuse, do not train on it
+            raise ModelMismatch(problem)
+        self.shape = (int(shape[0]), int(shape[1])) if shape is not None else (self.imgsz, self.imgsz)
         self._set_records(records)
         if single_cls:
             for lab in self.labels:
@@ -213,7 +227,7 @@ class YOLODataset(Dataset):
         if self.augment and not self.rect:
             img, cls, corners, ratio_pad, i = self._train_sample(index)
         else:
-            shape = self._rect_shape(index) if self.rect else (self.imgsz,) * 2
+            shape = self._rect_shape(index) if self.rect else self.shape
             img, cls, corners, _, ratio_pad, i = self._plain(index, shape)
         if self.augment:
             img, corners = self._photometric(img, corners)

@@ -161,3 +161,26 @@ def read_label_file(path: str | Path, task: str = "detect", nc: int | None = Non
     if not text.strip():
         return np.zeros((0, width), np.float32), [("empty_label", "background image")]
     return parse_label_text(text, task, nc)
+
+
+LABEL_SAMPLE_FILES = 200  # label files read to tell the labels' format (enough for a verdict, cheap on big sets)
+
+
+def label_columns(label_files, limit: int = LABEL_SAMPLE_FILES) -> dict[int, tuple[int, str]]:
+    """The column counts of the label lines in the first ``limit`` non-empty label files:
+    ``{columns: (lines, first file with them)}``; what :func:`uadlib.core.compat.label_task_problem` reads."""
+    out: dict[int, tuple[int, str]] = {}
+    read = 0
+    for path in label_files:
+        if read >= limit:
+            break
+        try:
+            text = Path(path).read_text(encoding="utf-8-sig", errors="replace")
+        except OSError:
+            continue  # missing or unreadable: a background image, already in the scan report
+        counts = [len(line.split()) for line in text.splitlines() if line.strip()]
+        read += bool(counts)
+        for n in counts:
+            lines, first = out.get(n, (0, str(path)))
+            out[n] = (lines + 1, first)
+    return out

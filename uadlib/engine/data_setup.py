@@ -14,6 +14,7 @@ from typing import Any
 import torch
 from torch.utils.data import DataLoader
 
+from uadlib.core.compat import no_instances_note
 from uadlib.core.provenance import located
 from uadlib.core.resources import shipped_file, shipped_names
 from uadlib.data import YOLODataset, build_dataloader, load_dataset_yaml, synth
@@ -169,6 +170,8 @@ def build_val_loader(
         name="val",
         verbose=True,
     )
+    if not any(len(lab["cls"]) for lab in dataset.labels):  # every mAP would be 0 and say nothing
+        warnings.warn(no_instances_note(str(d["yaml_file"]), "val", len(dataset)), stacklevel=2)
     return build_dataloader(dataset, batch, workers=workers, shuffle=False, seed=cfg["seed"])
 
 

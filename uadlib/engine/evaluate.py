@@ -38,7 +38,7 @@ class ValInputs:
     label: str
     data: dict[str, Any]
     split: str
-    imgsz: int
+    imgsz: int | tuple[int, int]
     notes: list[str] = field(default_factory=list)
 
     @property
@@ -56,7 +56,8 @@ class ValInputs:
     def describe(self, n_images: int) -> str:
         """``MODEL on DATA.yaml (split, N images[ as one class]), imgsz N`` (uad-val's first line)."""
         single = " as one class" if self.single_cls else ""
-        return f"{self.label} on {self.data['yaml_file']} ({self.split}, {n_images} images{single}), imgsz {self.imgsz}"
+        size = self.imgsz if isinstance(self.imgsz, int) else f"{self.imgsz[0]}x{self.imgsz[1]}"
+        return f"{self.label} on {self.data['yaml_file']} ({self.split}, {n_images} images{single}), imgsz {size}"
 
 
 def _load(
@@ -86,42 +87,86 @@ def _load_checkpoint(path: str, device: str) -> tuple[Any, str, dict, dict | Non
     return model_from_checkpoint(ckpt, source=path).to(device), path, trained_on(ckpt), ckpt.get("train_args")
 
 
-def _imgsz(model: Any, imgsz: int | None, train_args: dict | None, notes: list[str]) -> int:
+Size = int | tuple[int, int]
+
+
+def as_hw(size: Size) -> tuple[int, int]:
+    """An input size, one integer (square) or ``(h, w)``, as ``(h, w)``."""
+    return (int(size), int(size)) if isinstance(size, int) else (int(size[0]), int(size[1]))
+
+
+def _compact(hw: tuple[int, int]) -> Size:
+    """``(h, w)`` back to one integer when square (what messages and records have always shown)."""
+    return hw[0] if hw[0] == hw[1] else hw
+
+
+def _exported_size(model: Any, given: Size | None, label: str, flag: str, backend: str, precision: str) -> Any:
+    """An exported model at the size asked for: a fixed input size must be the one given (a one-line
+    ValueError naming both and the exact ``flag`` value to pass); a dynamic one is reloaded at ``given``."""
+    from uadlib.core.compat import input_size_problem
+
+    if given is None:
+        return model
+    shape = model.runtime.engine.inputs[0].shape[2:]
+    fixed = tuple(shape) if all(isinstance(d, int) for d in shape) else None
+    if fixed is not None:
+        problem = input_size_problem(label, fixed, as_hw(given), flag)
+        if problem:
+            raise ValueError(problem)
+        return model
+    if tuple(model.imgsz) == as_hw(given):
+        return model
+    from uadlib.engine.onnx_backend import OnnxDetector
+
+    return OnnxDetector(label, backend=backend, precision=precision, imgsz=as_hw(given))
+
+
+def _imgsz(model: Any, imgsz: Size | None, train_args: dict | None, notes: list[str]) -> Size:
     """The given size, else the ONNX file's, else the checkpoint's training size, else 640; a torch model's
-    size is rounded up to its largest stride (with a note). An ONNX file's size is fixed."""
+    sides are rounded up to its largest stride (with a note). An exported model's size is its own (checked
+    against the given one in :func:`_exported_size`). One integer for a square size, else ``(h, w)``."""
     from uadlib.core.letterbox import round_to_stride
 
     fixed = getattr(model, "imgsz", None)
-    size = int(imgsz or (fixed[0] if fixed else None) or (train_args or {}).get("imgsz") or 640)
+    if fixed:
+        return _compact(as_hw(fixed))
+    hw = as_hw(imgsz or (train_args or {}).get("imgsz") or 640)
     stride = getattr(model, "stride", None)
-    if stride is not None and not fixed:
-        size, note = round_to_stride(size, int(max(float(s) for s in stride)), "--imgsz")
-        if note:
-            notes.append(note)
-    return size
+    if stride is not None:
+        step = int(max(float(s) for s in stride))
+        rounded = [round_to_stride(v, step, "--imgsz") for v in hw]
+        notes.extend(note for _, note in rounded if note)
+        hw = (rounded[0][0], rounded[1][0])
+    return _compact(hw)
 
 
 def resolve_inputs(
     model: Any,
     data: str | os.PathLike | None = None,
-    imgsz: int | None = None,
+    imgsz: Size | None = None,
     split: str = "val",
     single_cls: bool | None = None,
     device: str = "cpu",
     backend: str = "auto",
     precision: str = "auto",
+    *,
+    size_flag: str = "imgsz",
 ) -> ValInputs:
     """Load ``model`` and pick what to evaluate it on (see :func:`val` for the defaults).
 
     Raises FileNotFoundError / ValueError / KeyError for an unreadable model or data (one line naming
     the file), :class:`~uadlib.engine.validator.ClassCountMismatch` (naming the data's classes) when
-    the class counts differ outside a single-class evaluation, ValueError for an empty split.
+    the class counts differ outside a single-class evaluation, ValueError for an empty split or an
+    ``imgsz`` other than an exported file's fixed size (the message names the value to pass as
+    ``size_flag``: ``--imgsz`` for uad-val).
     """
     from uadlib.core.provenance import run_folder_of
     from uadlib.engine.data_setup import eval_dataset
     from uadlib.engine.validator import ClassCountMismatch, check_class_count
 
     loaded, label, trained, train_args = _load(model, device, backend, precision)
+    if hasattr(loaded, "runtime"):  # an exported file: its input size is its own
+        loaded = _exported_size(loaded, imgsz, label, size_flag, backend, precision)
     # a recorded relative dataset path is relative to the run folder of the file that recorded it
     base = run_folder_of(model) if isinstance(model, str | os.PathLike) else None
     d = eval_dataset(os.fspath(data) if data is not None else None, single_cls, trained, base)
@@ -142,9 +187,11 @@ def build_loader(inputs: ValInputs, batch: int = 16, workers: int = 2) -> DataLo
     from uadlib.data import YOLODataset, build_dataloader
 
     d = inputs.data
+    h, w = as_hw(inputs.imgsz)
     dataset = YOLODataset(
         inputs.images,
-        imgsz=inputs.imgsz,
+        imgsz=max(h, w),
+        shape=(h, w),
         task=inputs.task,
         augment=False,
         nc=None if d["single_cls"] else d["nc"],
@@ -152,6 +199,16 @@ def build_loader(inputs: ValInputs, batch: int = 16, workers: int = 2) -> DataLo
         name=inputs.split,
     )
     return build_dataloader(dataset, batch, workers=workers, shuffle=False)
+
+
+def empty_set_note(inputs: ValInputs, loader: DataLoader) -> str | None:
+    """A warning when the loaded split holds no labelled object (its metrics would say nothing), else None."""
+    from uadlib.core.compat import no_instances_note
+
+    dataset: Any = loader.dataset
+    if sum(len(lab["cls"]) for lab in dataset.labels):
+        return None
+    return no_instances_note(str(inputs.data["yaml_file"]), inputs.split, len(dataset))
 
 
 def evaluate(
@@ -201,13 +258,19 @@ def evaluate(
     return ValResults.from_dict(to_jsonable(results), table=results["table"], save_dir=save_dir)
 
 
-def _check_options(imgsz: int | None, split: str, protocol: str, device: str) -> None:
+def _size_ok(imgsz: Any) -> bool:
+    sides = list(imgsz) if isinstance(imgsz, tuple | list) else [imgsz]
+    usable = all(isinstance(v, int) and not isinstance(v, bool) and v >= MIN_IMGSZ for v in sides)
+    return len(sides) in (1, 2) and usable
+
+
+def _check_options(imgsz: Size | None, split: str, protocol: str, device: str) -> None:
     """The options a wrong value of would fail late or obscurely, checked first (one-line ValueError)."""
     from uadlib.engine.distributed import select_device
     from uadlib.engine.validator import VAL_PROTOCOLS
 
-    if imgsz is not None and (not isinstance(imgsz, int) or imgsz < MIN_IMGSZ):
-        raise ValueError(f"val: imgsz must be an integer >= {MIN_IMGSZ}, got {imgsz!r}")
+    if imgsz is not None and not _size_ok(imgsz):
+        raise ValueError(f"val: imgsz must be an integer >= {MIN_IMGSZ} or (h, w) of those, got {imgsz!r}")
     if split not in ("train", "val", "test"):
         raise ValueError(f"val: split must be one of train, val, test, got {split!r}")
     if protocol not in VAL_PROTOCOLS:
@@ -218,7 +281,7 @@ def _check_options(imgsz: int | None, split: str, protocol: str, device: str) ->
 def val(
     model: Any,
     data: str | os.PathLike | None = None,
-    imgsz: int | None = None,
+    imgsz: Size | None = None,
     split: str = "val",
     *,
     single_cls: bool | None = None,
@@ -246,8 +309,9 @@ def val(
             ``uadlib.runtime``, its NMS included), or a ``DetectionModel`` (moved to ``device``).
         data: a dataset YAML or a name in ``configs/data/``; default: the data a checkpoint (or the
             checkpoint an ONNX file was exported from) was trained on, else the synthetic UAD set.
-        imgsz: input size; default: the ONNX file's, else the checkpoint's training size, else 640;
-            rounded up to the model's largest stride with a warning.
+        imgsz: input size, one integer or ``(h, w)``; default: the ONNX file's, else the checkpoint's
+            training size, else 640; rounded up to the model's largest stride with a warning. An exported
+            file with a fixed input size takes that size only.
         split: ``"train"``, ``"val"`` or ``"test"``.
         single_cls: evaluate every class as one; default: as the checkpoint was trained.
         project, name: the files (``metrics.json``, the plots with ``plots``, ``predictions.json``
@@ -269,6 +333,9 @@ def val(
     for note in inputs.notes:
         warnings.warn(note, UserWarning, stacklevel=2)
     loader = build_loader(inputs, batch, workers)
+    empty = empty_set_note(inputs, loader)
+    if empty:
+        warnings.warn(empty, UserWarning, stacklevel=2)
     return evaluate(
         inputs,
         loader,

@@ -29,9 +29,10 @@ class OnnxDetector:
         providers: list[str] | None = None,
         backend: str = "auto",
         precision: str = "auto",
+        imgsz: int | tuple[int, int] | None = None,
     ):
-        # RuntimeInputError (a ValueError) for a bad file; backend and precision as uadlib.runtime.Detector takes them
-        self.runtime = Detector(path, providers=providers, backend=backend, precision=precision)
+        # RuntimeInputError (a ValueError) for a bad file; backend, precision, imgsz as runtime.Detector takes them
+        self.runtime = Detector(path, providers=providers, backend=backend, precision=precision, imgsz=imgsz)
         if "names" not in self.runtime.metadata:
             raise ValueError(f"{path}: ONNX file lacks uadlib detector metadata; export it with uad-export")
         self.path = str(path)

@@ -19,7 +19,8 @@ import torch
 import torch.distributed as dist
 from torch import nn
 
-from uadlib.core.files import RunDirLocked, RunLock, increment_path, remove_orphan_temps, set_aside
+from uadlib.core import files
+from uadlib.core.files import RunDirLocked, RunFolder, RunLock, remove_orphan_temps, set_aside
 from uadlib.core.letterbox import round_to_stride
 from uadlib.engine import checkpoints as ck
 from uadlib.engine.callbacks import Callback, CallbackError, Callbacks, epoch_info
@@ -160,6 +161,10 @@ class Trainer:
         cfg = self.cfg
         self.ctx = ctx = setup_distributed(cfg["device"])
         self.device, self.main = ctx.device, ctx.main
+        if self.main:  # a project= or name= that cannot take the run fails now, before the data and model load
+            files.check_output_folder(self._resume[1] if self._resume else cfg["project"], "project")
+            if self._resume is None:
+                files.check_run_name(str(cfg["name"]))
         if cfg["batch"] < ctx.world_size:
             raise TrainConfigError(f"batch {cfg['batch']} is smaller than the world size {ctx.world_size}")
         self.batch_per_rank = cfg["batch"] // ctx.world_size
@@ -278,7 +283,8 @@ class Trainer:
             self.wdir.mkdir(parents=True, exist_ok=True)
             for folder in (run_dir, self.wdir):
                 remove_orphan_temps(folder)
-            (run_dir / "args.yaml").write_text(dump_config(self.cfg))
+            with files.atomic_write(run_dir / "args.yaml", "w", fsync=False, encoding="utf-8") as f:
+                f.write(dump_config(self.cfg))
             keep = self._resume[0]["train_state"]["epoch"] + 1 if self._resume else None
             if keep is None:
                 set_aside(run_dir / "results.csv")  # a fresh run never appends to another run's log
@@ -289,11 +295,10 @@ class Trainer:
             self.run_dir = self._resume[1]
             self._lock = RunLock(self.run_dir)
             return
-        target = Path(self.cfg["project"]) / self.cfg["name"]
-        existed = self.cfg["exist_ok"] and target.is_dir()
-        self.run_dir = increment_path(target, self.cfg["exist_ok"])
-        self._lock = RunLock(self.run_dir)  # raises before anything here counts as this run's
-        if not existed:
+        # checks project and name, creates and locks the folder; raises before anything counts as this run's
+        folder = RunFolder(self.cfg["project"], str(self.cfg["name"]), bool(self.cfg["exist_ok"]), what="project")
+        self.run_dir, self._lock = folder.path, folder.lock
+        if folder.created:
             self._created = self.run_dir
 
     def _load_resume_state(self, ckpt: dict) -> None:

@@ -15,6 +15,8 @@ import copy
 import os
 import tempfile
 import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -23,12 +25,13 @@ import numpy as np
 import torch
 from torch import nn
 
+from uadlib.core.files import check_output_folder
 from uadlib.core.letterbox import round_to_stride
 from uadlib.core.provenance import portable, provenance, run_folder_of
 from uadlib.core.resources import shipped_path
 from uadlib.engine.data_setup import trained_on
 from uadlib.export.friendly import export_friendly
-from uadlib.export.onnx import detector_metadata, export_onnx
+from uadlib.export.onnx import detector_metadata, export_onnx, save_model_file, staged
 from uadlib.export.quantize import HalfDetector
 from uadlib.export.verify import VerificationError, compare, file_size_mb
 from uadlib.models.checkpoint import read_checkpoint
@@ -261,6 +264,10 @@ def export_detector_report(
     if not isinstance(batch, int) or batch < 1:
         raise ExportError(f"batch must be a positive int, got {batch!r}")
     precision = "int8" if int8 else "fp16" if half else "fp32"
+    # where the file goes is checked before any work: a folder in its place, a read-only folder, a full disk
+    named = str(model_or_weights) if isinstance(model_or_weights, (str, os.PathLike)) else "model"
+    out = output_path(model_or_weights, path, named, precision)
+    check_output_folder(out.parent, "the output file's folder")
     source, label = load_detector(model_or_weights, nc)
     model = copy.deepcopy(source).float().eval().fuse()
     notes: list[str] = []
@@ -272,9 +279,6 @@ def export_detector_report(
     calib_set = _calibration(calib, size, calib_images) if int8 else None
     if calib_set is not None and len(calib_set) < batch:
         raise ExportError(f"calibration data: {len(calib_set)} images, fewer than the batch of {batch}")
-    out = default_path(model_or_weights, label, precision)
-    if path is not None:  # a folder gets the default file name
-        out = Path(path) / out.name if Path(path).is_dir() else Path(path)
     probe = _probe(max(batch, 2) if dynamic else batch, size)  # a dynamic file is checked at batch 2
     with torch.no_grad():
         reference = model(probe).numpy()
@@ -308,17 +312,42 @@ def export_detector_report(
     friendly = copy.deepcopy(model)  # what is traced: export-friendly substitutes swapped in
     export_friendly(friendly)
     graph = HalfDetector(copy.deepcopy(friendly)) if half else friendly
-    if int8:
-        verification = _export_int8(
-            model, friendly, probe, out, opset, op, dynamic, batch, meta, reference, calib_set, tolerance
-        )
-    else:
-        _trace(graph, probe, out, opset, op, dynamic, meta)
-        verification = compare(out, reference, probe.numpy(), model.nc, precision, tolerance, is_end2end(model))
-    verification["probe"] = f"uniform noise in [0, 1], seed {PROBE_SEED}, batch {probe.shape[0]}"
-    meta["verification"] = verification
-    _write_metadata(out, {"verification": verification})
+    # written, checked and verified under a temporary name beside ``out``, renamed over it only when all
+    # of that passed: a full disk or a failed verification leaves the previous file as it was
+    with staged(out) as tmp, _naming(tmp, out):
+        if int8:
+            verification = _export_int8(
+                model, friendly, probe, tmp, opset, op, dynamic, batch, meta, reference, calib_set, tolerance
+            )
+        else:
+            _trace(graph, probe, tmp, opset, op, dynamic, meta)
+            verification = compare(tmp, reference, probe.numpy(), model.nc, precision, tolerance, is_end2end(model))
+        verification["probe"] = f"uniform noise in [0, 1], seed {PROBE_SEED}, batch {probe.shape[0]}"
+        meta["verification"] = verification
+        _write_metadata(tmp, {"verification": verification})
     return ExportReport(out, meta, verification, file_size_mb(out), notes)
+
+
+def output_path(model_or_weights, path: str | os.PathLike | None, label: str, precision: str) -> Path:
+    """The file an export writes: ``path``, the default name inside ``path`` when it is a folder, or the
+    default (:func:`default_path`); raises :class:`ExportError` when that file's place is a folder."""
+    out = default_path(model_or_weights, label, precision)
+    if path is not None:  # a folder gets the default file name
+        out = Path(path) / out.name if Path(path).is_dir() else Path(path)
+    if out.is_dir():
+        raise ExportError(f"output file {out} is a folder; give the file to write (NAME.onnx)")
+    return out
+
+
+@contextmanager
+def _naming(tmp: Path, out: Path) -> Iterator[None]:
+    """Errors raised about the temporary file name the file they are about: ``out``."""
+    try:
+        yield
+    except (ExportError, VerificationError) as e:
+        if str(tmp) not in str(e):
+            raise
+        raise type(e)(str(e).replace(str(tmp), str(out))) from None
 
 
 def verify_detector(path: str | os.PathLike, model_or_weights, tolerance: float | None = None) -> dict:
@@ -418,7 +447,7 @@ def _write_metadata(path: Path, entries: dict) -> None:
         proto.metadata_props.add(key=e.key, value=e.value)
     for key, value in entries.items():
         proto.metadata_props.add(key=key, value=json.dumps(value))
-    onnx.save(proto, str(path))
+    save_model_file(proto, path)
 
 
 __all__ = [

@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import json
 import os
+import tempfile
 import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -12,10 +15,50 @@ import numpy as np
 import torch
 from torch import nn
 
+from uadlib.core.compat import DETECTOR_FORMAT
+from uadlib.runtime.writers import named_errors
+
 if TYPE_CHECKING:
     from uadlib.models.detection import DetectionModel
 
 DEFAULT_OPSET = 17
+TEMP_SUFFIX = ".tmp"  # what uadlib.core.files.remove_orphan_temps recognises
+
+
+@contextmanager
+def staged(path: str | os.PathLike) -> Iterator[Path]:
+    """A temporary file name beside ``path`` (``.NAME.XXXX.tmp``) to write, check and verify; renamed over
+    ``path`` on a clean exit, removed when the body raises, so a failed export (a full disk, a file that
+    does not verify) keeps the previous ``path`` byte for byte.
+
+    A write that fails on a full disk, a read-only folder or a missing permission is re-raised naming
+    ``path`` (Python's own errors of a write into an open file name no file).
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=TEMP_SUFFIX, dir=path.parent)
+    os.close(fd)
+    tmp = Path(name)
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)  # the permissions of a plain new file (mkstemp's are 0o600)
+    try:
+        with named_errors(path, temp_prefix=f".{path.name}."):  # an error about a temporary file is about path
+            yield tmp
+            os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def save_model_file(proto, path: str | os.PathLike) -> Path:
+    """``onnx.save`` made atomic: the serialized ``proto`` goes to a temporary file beside ``path``, then
+    replaces it, so a full disk never leaves half a model under the final name."""
+    data = proto.SerializeToString()
+    with staged(path) as tmp:
+        with open(tmp, "wb") as f:
+            f.write(data)
+    return Path(path)
 
 
 def _flatten(out) -> list[torch.Tensor]:
@@ -35,10 +78,19 @@ def export_onnx(
     """Write ``model`` (traced on ``example``) to ``path`` using standard ONNX operators only.
 
     ``metadata`` (plain data) is stored as JSON strings in the file's ``metadata_props``; detectors
-    record their class names, task, input size and strides there (:func:`detector_metadata`).
+    record their class names, task, input size and strides there (:func:`detector_metadata`). The
+    file is written under a temporary name and renamed into place (:func:`staged`): a failed export
+    leaves the previous ``path`` as it was.
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    with staged(path) as tmp:
+        _trace_to(model, example, tmp, opset, dynamic_batch, metadata)
+    return path
+
+
+def _trace_to(
+    model: nn.Module, example: torch.Tensor, path: Path, opset: int, dynamic_batch: bool, metadata: dict | None
+) -> None:
     with torch.no_grad():
         n_out = len(_flatten(model(example)))
     output_names = ["output"] if n_out == 1 else [f"output{i}" for i in range(n_out)]
@@ -63,7 +115,6 @@ def export_onnx(
             entry = proto.metadata_props.add()
             entry.key, entry.value = key, json.dumps(value)
         onnx.save(proto, str(path))
-    return path
 
 
 def detector_metadata(model: DetectionModel, imgsz: int | tuple[int, int], **extra) -> dict:
@@ -83,7 +134,7 @@ def detector_metadata(model: DetectionModel, imgsz: int | tuple[int, int], **ext
         "task": model.task,
         "imgsz": [int(h), int(w)],
         "stride": [float(s) for s in model.stride],
-        "format": "uadlib-detector-1",
+        "format": DETECTOR_FORMAT,
         "end2end": is_end2end(model),
         **extra,
     }

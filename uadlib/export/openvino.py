@@ -148,10 +148,14 @@ def compare_ir(xml: Path, onnx_path: Path, meta: dict) -> dict:
 def export_openvino(onnx_path: str | os.PathLike, out: str | os.PathLike | None = None) -> tuple[Path, dict]:
     """Convert a uadlib ONNX export to a verified IR; returns (the ``.xml`` path, the verification record).
 
-    ``out``: the ``.xml`` to write (default: beside the ONNX file). Raises :class:`OpenVinoMissing`
-    without OpenVINO, ValueError for a file without uadlib metadata, :class:`VerificationError` when
-    the IR does not reproduce onnxruntime.
+    ``out``: the ``.xml`` to write (default: beside the ONNX file). The IR is written, verified and given
+    its record in a temporary folder beside ``out``, and only then renamed into place (``.bin`` first):
+    a failure (a full disk, a failed verification) leaves the previous ``.xml`` and ``.bin`` as they
+    were. Raises :class:`OpenVinoMissing` without OpenVINO, ValueError for a file without uadlib
+    metadata or an ``out`` that is not ``NAME.xml``, :class:`VerificationError` when the IR does not
+    reproduce onnxruntime, :class:`uadlib.core.files.OutputPathError` when the IR cannot be written there.
     """
+    from uadlib.core.files import check_output_folder
     from uadlib.export.onnx import read_metadata
 
     ov = _openvino()
@@ -159,18 +163,43 @@ def export_openvino(onnx_path: str | os.PathLike, out: str | os.PathLike | None 
     xml = Path(out) if out is not None else ir_path(onnx_path)
     if xml.suffix.lower() != ".xml":
         raise ValueError(f"{xml}: an OpenVINO IR is written as NAME.xml (+ NAME.bin)")
+    in_the_way = [p for p in (xml, xml.with_suffix(".bin")) if p.is_dir()]
+    if in_the_way:
+        raise ValueError(f"{in_the_way[0]} is a folder; the IR needs that name for its file")
     meta = read_metadata(onnx_path)
     if "imgsz" not in meta or "nc" not in meta:
         raise ValueError(f"{onnx_path}: no uadlib detector metadata; export it with uad-export first")
+    check_output_folder(xml.parent, "the IR's folder")
     xml.parent.mkdir(parents=True, exist_ok=True)
     try:
         model = ov.convert_model(str(onnx_path))
     except Exception as e:  # the frontend raises its own types for operators it has no rule for
-        first = (str(e).strip().splitlines() or [type(e).__name__])[0]
-        raise VerificationError(f"{onnx_path}: OpenVINO {ov.__version__} cannot convert it ({first[:200]})") from None
+        raise VerificationError(f"{onnx_path}: OpenVINO {ov.__version__} cannot convert it ({_first(e)})") from None
     _set_entries(model, meta)
-    ov.save_model(model, str(xml), compress_to_fp16=False)
-    del model
-    record = compare_ir(xml, onnx_path, meta)
-    write_ir_metadata(xml, {"openvino": record})
+    with tempfile.TemporaryDirectory(dir=xml.parent, prefix=f".{xml.stem}.ir-", suffix=".tmp") as tmp:
+        staged = Path(tmp) / xml.name
+        _save(ov, model, staged, xml)
+        del model
+        try:
+            record = compare_ir(staged, onnx_path, meta)
+        except VerificationError as e:
+            raise VerificationError(str(e).replace(str(staged), str(xml))) from None
+        write_ir_metadata(staged, {"openvino": record})
+        os.replace(staged.with_suffix(".bin"), xml.with_suffix(".bin"))
+        os.replace(staged, xml)
     return xml, record
+
+
+def _first(error: BaseException) -> str:
+    return (str(error).strip().splitlines() or [type(error).__name__])[0][:200]
+
+
+def _save(ov, model, staged: Path, xml: Path) -> None:
+    """``openvino.save_model`` into the staging folder; a failure (OpenVINO's own error types, a full disk
+    among the causes) is an :class:`~uadlib.core.files.OutputPathError` naming the IR."""
+    from uadlib.core.files import OutputPathError
+
+    try:
+        ov.save_model(model, str(staged), compress_to_fp16=False)
+    except Exception as e:
+        raise OutputPathError(f"{xml}: OpenVINO could not write the IR ({_first(e)})") from None

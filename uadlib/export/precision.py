@@ -160,7 +160,9 @@ def write_metadata(path: str | os.PathLike, entries: dict) -> None:
     del proto.metadata_props[:]
     for key, value in [*keep, *((k, json.dumps(v)) for k, v in entries.items())]:
         proto.metadata_props.add(key=key, value=value)
-    onnx.save(proto, str(path))
+    from uadlib.export.onnx import save_model_file
+
+    save_model_file(proto, path)  # atomic: a full disk keeps the file as it was
 
 
 def summary(records: list[dict]) -> list[str]:

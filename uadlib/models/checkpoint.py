@@ -15,6 +15,7 @@ from pathlib import Path
 import torch
 from torch import nn
 
+from uadlib.core.compat import DETECTOR, checkpoint_kind, kind_problem
 from uadlib.core.files import atomic_write
 from uadlib.core.resources import shipped_path
 from uadlib.models.detection import DetectionModel
@@ -78,7 +79,10 @@ def read_state_dict(path: str | os.PathLike) -> dict:
     try:
         obj = read_checkpoint(path)["model"]
     except ValueError:  # not a uadlib checkpoint
-        obj = torch.load(path, map_location="cpu", weights_only=True)
+        try:
+            obj = torch.load(path, map_location="cpu", weights_only=True)
+        except Exception as e:  # torch's own message ends in its advice to load with weights_only=False
+            raise ValueError(f"{path}: not a readable checkpoint or state dict ({_load_failure(e)})") from None
     if not isinstance(obj, Mapping):
         raise ValueError(f"{path}: holds a {type(obj).__name__}, not a state dict")
     return unwrap_state_dict(obj)
@@ -143,6 +147,9 @@ def read_checkpoint(path: str | os.PathLike) -> dict:
     except Exception as e:  # torch raises several types for corrupt or foreign files
         raise ValueError(f"{path}: not a readable uadlib checkpoint ({_load_failure(e)})") from None
     if not isinstance(ckpt, dict) or "model_yaml" not in ckpt or "model" not in ckpt:
+        wrong = kind_problem(str(path), checkpoint_kind(ckpt), DETECTOR, "this command")
+        if wrong:  # an action network's checkpoint: say so rather than list its keys
+            raise ValueError(wrong)
         keys = list(ckpt)[:8] if isinstance(ckpt, dict) else type(ckpt).__name__
         raise ValueError(f"{path}: not a uadlib checkpoint (needs 'model_yaml' and 'model'; found {keys})")
     return ckpt

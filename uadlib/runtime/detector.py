@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from uadlib.core.compat import DETECTOR, format_size, input_size_problem, kind_problem, onnx_kind
 from uadlib.runtime.backends import Backend, is_ir, load_backend, openvino_installed
 from uadlib.runtime.backends.choice import Choice, check_names, choose
 from uadlib.runtime.backends.cpu import cpu_info
@@ -74,6 +75,9 @@ class Detector(DetectorBase):
         self.path = Path(path)
         self.engine, self.choice = self._load(threads, providers, backend, precision, require_record)
         self.session = getattr(self.engine, "session", None)  # the onnxruntime session (None in OpenVINO)
+        wrong_kind = kind_problem(str(self.path), onnx_kind(self.metadata), DETECTOR, "the detector runtime")
+        if wrong_kind:  # before the names: an action network has none, and "export it" would mislead
+            raise RuntimeInputError(wrong_kind)
         self.names = self._resolve_names(names)
         self.task = self._resolve_task(task)
         # NMS-free files (YOLOv10) output final (B, max_det, 6) detections; their metadata says so
@@ -188,11 +192,9 @@ class Detector(DetectorBase):
             parse_imgsz(self.metadata["imgsz"], f"{self.path}: metadata imgsz") if "imgsz" in self.metadata else None
         )
         if fixed is not None:
-            if asked is not None and asked != fixed:
-                raise RuntimeInputError(
-                    f"{self.path}: exported for {fixed[0]}x{fixed[1]} input, imgsz="
-                    f"{asked[0]}x{asked[1]} given (leave imgsz out; images are letterboxed)"
-                )
+            problem = input_size_problem(str(self.path), fixed, asked, "imgsz")
+            if problem:  # images are letterboxed to the file's size: leaving imgsz out always works
+                raise RuntimeInputError(problem)
             return fixed
         size = asked or recorded
         if size is None:
@@ -214,8 +216,8 @@ class Detector(DetectorBase):
         """
         if tuple(x.shape[2:]) != self.imgsz:
             raise RuntimeInputError(
-                f"{self.path}: exported for {self.imgsz[0]}x{self.imgsz[1]} input, got "
-                f"{x.shape[2]}x{x.shape[3]} (set imgsz={self.imgsz[0]})"
+                f"{self.path}: exported for {format_size(self.imgsz)} input (height x width), got "
+                f"{x.shape[2]}x{x.shape[3]}; letterbox the images to {format_size(self.imgsz)}"
             )
         if self.fixed_batch not in (None, 1, x.shape[0]):
             raise RuntimeInputError(f"{self.path}: exported for batch {self.fixed_batch}, got {x.shape[0]}")

@@ -23,7 +23,7 @@ from uadlib.runtime.draw import draw_result
 from uadlib.runtime.frames_out import open_video
 from uadlib.runtime.results import ImageResult, Timing
 from uadlib.runtime.sources import Frame, count_frames, is_video, iter_frames, resolve_source
-from uadlib.runtime.writers import prediction_record, write_json, write_labels
+from uadlib.runtime.writers import prediction_record, write_bytes, write_json, write_labels
 
 _WRITABLE = (".jpg", ".jpeg", ".png", ".bmp", ".tif", ".tiff", ".webp")
 
@@ -88,7 +88,9 @@ class _Outputs:
                 self._video_writer(frame).write(drawn)
             else:
                 suffix = frame.path.suffix.lower() if frame.path.suffix.lower() in _WRITABLE else ".jpg"
-                cv2.imwrite(str(self.save_dir / f"{stem}{suffix}"), drawn)
+                ok, data = cv2.imencode(suffix, drawn)
+                if ok:  # cv2.imwrite would fail silently on a full disk: written here, a failure is named
+                    write_bytes(self.save_dir / f"{stem}{suffix}", data.tobytes())
         if self.save_txt:
             name = f"{stem}_{frame.index}.txt" if video else f"{stem}.txt"
             write_labels(self.save_dir / "labels" / name, result, self.save_conf)

@@ -21,13 +21,21 @@ from dataclasses import dataclass
 
 import numpy as np
 
+# ACTION_NET_FORMAT: the metadata tag of an exported action network, read here (the exporter,
+# uadlib.export.action, imports it from here); it lives with the other format tags in uadlib.core.compat
+from uadlib.core.compat import (
+    ACTION_NET,
+    ACTION_NET_FORMAT,
+    DETECTOR,
+    kind_problem,
+    onnx_kind,
+    sniff_checkpoint_kind,
+)
+from uadlib.runtime.errors import RuntimeInputError
 from uadlib.runtime.metadata import parse_metadata
 from uadlib.track.actions import ACTIONS, STOP, ActionHistory, apply_actions, is_oscillation
 from uadlib.track.adnet_patch import crop_patches
 from uadlib.track.state import TrackState
-
-# the metadata tag of an exported action network: read here, written by uadlib.export.action
-ACTION_NET_FORMAT = "uadlib-action-net-1"
 
 # a detector for the first frame (and nothing else): frame -> (xyxy or None, confidence)
 InitialDetector = Callable[[np.ndarray], tuple[np.ndarray | None, float]]
@@ -68,23 +76,39 @@ class ActionTrackerConfig:
 
 
 class ActionNetSession:
-    """The exported network in onnxruntime plus what its metadata says (patch size, actions, alpha, history)."""
+    """The exported network in onnxruntime plus what its metadata says (patch size, actions, alpha, history).
+
+    Raises :class:`~uadlib.runtime.errors.RuntimeInputError` (one line naming the file) for a missing or
+    unreadable file, a checkpoint (.pt) instead of its export, a detector, or another action set.
+    """
 
     def __init__(self, onnx_path: str | os.PathLike, threads: int = 1):
         import onnxruntime
 
+        path = os.fspath(onnx_path)
+        if not os.path.isfile(path):
+            raise RuntimeInputError(f"{path}: no such action-network file")
+        role = "the action tracker (--method adnet --model)"
+        if not path.lower().endswith(".onnx"):
+            _refuse_checkpoint(path, role)
         opts = onnxruntime.SessionOptions()
         opts.intra_op_num_threads = int(threads)
         opts.inter_op_num_threads = 1
         try:
-            self.session = onnxruntime.InferenceSession(str(onnx_path), opts, providers=["CPUExecutionProvider"])
+            self.session = onnxruntime.InferenceSession(path, opts, providers=["CPUExecutionProvider"])
         except Exception as e:  # onnxruntime raises its own types for missing or foreign files
-            raise ValueError(f"{onnx_path}: not a readable ONNX file ({type(e).__name__})") from None
+            raise RuntimeInputError(f"{path}: not a readable ONNX file ({type(e).__name__})") from None
         meta = parse_metadata(self.session.get_modelmeta().custom_metadata_map)
+        wrong = kind_problem(path, onnx_kind(meta), ACTION_NET, role)
+        if wrong:
+            raise RuntimeInputError(wrong)
         if meta.get("format") != ACTION_NET_FORMAT:
-            raise ValueError(f"{onnx_path}: not an action-decision network (metadata format {meta.get('format')!r})")
+            raise RuntimeInputError(
+                f"{path}: not an action-decision network (metadata format {meta.get('format')!r}); "
+                "uad-track-train exports one (best.onnx in its run folder)"
+            )
         if list(meta["actions"]) != list(ACTIONS):
-            raise ValueError(f"{onnx_path}: action set {meta['actions']} differs from this library's {list(ACTIONS)}")
+            raise RuntimeInputError(f"{path}: action set {meta['actions']} differs from this library's {list(ACTIONS)}")
         self.meta = meta
         self.patch_size = int(meta["patch_size"])
         self.context = float(meta["context"])
@@ -96,6 +120,20 @@ class ActionNetSession:
         patches = crop_patches(frame, boxes, self.patch_size, self.context)
         probs, conf = self.session.run(None, {"patch": patches, "history": history.astype(np.float32)})
         return probs, conf
+
+
+def _refuse_checkpoint(path: str, role: str) -> None:
+    """A file that is not ONNX: a detector checkpoint named as such, an action-network checkpoint pointed
+    to its export, anything else refused as not ONNX (always raises RuntimeInputError)."""
+    kind = sniff_checkpoint_kind(path)
+    if kind == DETECTOR:
+        raise RuntimeInputError(kind_problem(path, DETECTOR, ACTION_NET, role))
+    if kind == ACTION_NET:
+        raise RuntimeInputError(
+            f"{path}: an action-network training checkpoint; {role} runs its ONNX export "
+            "(uad-track-train writes best.onnx beside best.pt)"
+        )
+    raise RuntimeInputError(f"{path}: expected an exported action network (.onnx from uad-track-train)")
 
 
 def _clip_box(box: np.ndarray, width: int, height: int) -> np.ndarray:

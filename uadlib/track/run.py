@@ -28,7 +28,8 @@ from typing import Any
 
 import numpy as np
 
-from uadlib.core.files import increment_path
+from uadlib.core.files import atomic_write
+from uadlib.runtime.writers import named_errors
 from uadlib.track.state import Tracker
 
 METHODS = ("sap", "full", "adnet")
@@ -132,8 +133,8 @@ def _first_box(detector) -> Callable[[np.ndarray], tuple[np.ndarray | None, floa
 
 
 def open_tracker(options: TrackOptions) -> Tracker:
-    """The tracker ``options`` asks for; a missing or unloadable model raises ``RuntimeInputError`` (or
-    ValueError for an action network), a missing part of uadlib :class:`TrackerUnavailable`."""
+    """The tracker ``options`` asks for; a missing or unloadable model, or one of the wrong kind, raises
+    ``RuntimeInputError``, a missing part of uadlib :class:`TrackerUnavailable`."""
     from uadlib.track.sap import FullFrameTracker, SearchAreaConfig, SearchAreaTracker
 
     if options.method == "adnet":
@@ -214,6 +215,8 @@ def track_frames(
                 where = frame.path.name if frame.index is None else f"{frame.path.name} frame {frame.index}"
                 warn(f"skipped {where}: {frame.problem}")
                 continue
+            if options.init_box is not None and recorder.frames == 0:
+                check_init_box(options.init_box, frame.image.shape[1], frame.image.shape[0])
             if frame.fps and recorder.frames == 0:
                 recorder.fps = frame.fps
                 servo.config = dataclasses.replace(servo.config, dt=1.0 / frame.fps)
@@ -254,9 +257,18 @@ def track_video(
     ``RuntimeInputError`` or ``FileNotFoundError`` (one-line messages), :class:`TrackerUnavailable`.
     ``progress``, ``warn`` and ``vehicle`` are as for :func:`track_frames`; ``config_yaml``, when given, is
     written to the run folder as ``config.yaml`` (the run's settings).
+
+    ``project`` is checked first (:class:`uadlib.core.files.OutputPathError`: a file in the way, a folder
+    that takes no files, a full disk). The run folder is this run's alone while it runs
+    (:class:`uadlib.core.files.RunFolder`: a second run on it raises ``RunDirLocked`` naming the owner's
+    pid), and a run that raises (an interrupt aside) takes the folder it created away again. An
+    ``options.init_box`` outside the first frame raises ``RuntimeInputError``.
     """
+    from uadlib.core.files import RunFolder, check_output_folder, check_run_name
     from uadlib.runtime.live import LiveSource, is_live_source
 
+    check_run_name(name)
+    check_output_folder(project, "--project")  # before any work: a run cannot fail at its first write
     text = os.fspath(source)
     live = LiveSource(text, on_event=warn or _warn_stderr) if is_live_source(text) else None
     try:
@@ -268,13 +280,28 @@ def track_video(
 
             frames = resolve_source(text)
         tracker = open_tracker(options)
-        path = Path(project) / name
-        reused = bool(exist_ok) and path.is_dir()
-        save_dir = increment_path(path, exist_ok=exist_ok)
-        if config_yaml is not None:
-            (save_dir / "config.yaml").write_text(config_yaml, encoding="utf-8")
-        summary = track_frames(frames, tracker, options, save_dir, progress, warn, vehicle)
+        # the run folder is this run's (its lock) until the run ends; a failed run takes it away again
+        with RunFolder(project, name, exist_ok=exist_ok) as folder, named_errors(folder.path):
+            if config_yaml is not None:
+                with atomic_write(folder.path / "config.yaml", "w", encoding="utf-8", fsync=False) as f:
+                    f.write(config_yaml)
+            summary = track_frames(frames, tracker, options, folder.path, progress, warn, vehicle)
     finally:
         if live is not None:
             live.close()
-    return TrackRun(save_dir, summary, not reused)
+    return TrackRun(folder.path, summary, folder.created)
+
+
+def check_init_box(box: Box, width: int, height: int) -> None:
+    """The first box must cover part of the first frame (``width`` x ``height``): a box outside it, or one
+    without area, gives a tracker nothing to follow. Raises ``RuntimeInputError``."""
+    from uadlib.runtime import RuntimeInputError
+
+    x1, y1, x2, y2 = box
+    inside_w = min(x2, width) - max(x1, 0.0)
+    inside_h = min(y2, height) - max(y1, 0.0)
+    if not (inside_w > 0 and inside_h > 0):
+        raise RuntimeInputError(
+            f"--init-box {x1:g},{y1:g},{x2:g},{y2:g} is outside the first frame ({width}x{height} px) "
+            "or has no area: give X1,Y1,X2,Y2 pixels inside it"
+        )

@@ -7,6 +7,7 @@ import json
 import numpy as np
 import pytest
 
+from uadlib.core.files import dumps_json
 from uadlib.runtime.results import Detection
 from uadlib.sim import FlightReport, fly_course
 
@@ -30,7 +31,8 @@ def test_the_true_boxes_fly_without_a_model(tmp_path):
     assert flight.result.steps == 2 and flight.result.outcome == "stuck"
     assert [r["frame"] for r in records] == ["000000", "000001"]
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
-    assert summary == json.loads(json.dumps(flight.summary)) and summary["model"] == "ground-truth boxes"
+    # strict JSON: a metric with no value (the goal offset of a flight that stopped short) is null
+    assert summary == json.loads(dumps_json(flight.summary)) and summary["model"] == "ground-truth boxes"
     assert json.loads((tmp_path / "run" / "flight.json").read_text()) == summary["flight"]
     assert len(flight.report) == 1 and flight.report[0].startswith("flight: course 3, ground-truth boxes: stuck")
     assert not (tmp_path / "run" / "left").exists() and not (tmp_path / "run" / "overlays").exists()

@@ -14,13 +14,15 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from uadlib.core.compat import ACTION_CHECKPOINT_FORMAT, ACTION_NET, checkpoint_kind, kind_problem
 from uadlib.engine.action.config import ActionTrainConfig
 from uadlib.engine.action.loop import TrainState, make_optimizer
 from uadlib.models.action_net import ActionNet, ActionNetConfig
 from uadlib.track.actions import ACTIONS
 
-# the checkpoint's tag: written by checkpoint_dict, checked by read_action_checkpoint (both here)
-CHECKPOINT_FORMAT = "uadlib-action-net-ckpt-1"
+# the checkpoint's tag: written by checkpoint_dict, checked by read_action_checkpoint (both here); defined
+# with the other format tags in uadlib.core.compat
+CHECKPOINT_FORMAT = ACTION_CHECKPOINT_FORMAT
 
 
 def _rng_state(rng: np.random.Generator) -> dict:
@@ -70,7 +72,8 @@ def read_action_checkpoint(path: str | os.PathLike) -> dict:
     except Exception as e:  # torch raises several types for corrupt or foreign files
         raise ValueError(f"{path}: not a readable checkpoint ({type(e).__name__})") from None
     if not isinstance(ckpt, dict) or ckpt.get("format") != CHECKPOINT_FORMAT:
-        raise ValueError(f"{path}: not an action-network checkpoint written by uad-track-train")
+        wrong = kind_problem(str(path), checkpoint_kind(ckpt), ACTION_NET, "uad-track-train")
+        raise ValueError(wrong or f"{path}: not an action-network checkpoint written by uad-track-train")
     return ckpt
 
 

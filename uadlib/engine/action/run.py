@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from uadlib.core.files import RunLock, atomic_write, increment_path
+from uadlib.core.files import RunFolder, RunLock, atomic_write, check_output_folder
 from uadlib.engine.action.checkpoint import checkpoint_dict, net_from_checkpoint, read_action_checkpoint, restore_state
 from uadlib.engine.action.config import ActionTrainConfig, load_config, make_config
 from uadlib.engine.action.data import FramePool
@@ -240,7 +240,9 @@ def load_training_sequences(cfg: ActionTrainConfig, log: Log = print) -> tuple[l
         return out
 
     train = load(cfg.data, cfg.sequences, cfg.sequence_seed, "data")
-    evals = load(cfg.eval_data, cfg.eval_sequences, cfg.eval_seed, "eval_data") if cfg.eval_sequences else []
+    # without export nothing is evaluated: rendering evaluation sequences would only cost time
+    use_evals = cfg.eval_sequences and cfg.export
+    evals = load(cfg.eval_data, cfg.eval_sequences, cfg.eval_seed, "eval_data") if use_evals else []
     return train, evals
 
 
@@ -284,12 +286,16 @@ def train(
                 f"{last}: not in a run's weights/ folder; --resume takes a run folder or its weights/last.pt"
             )
         cfg = make_config({**ckpt["cfg"], **(overrides or {})}, str(last))
-    else:
-        cfg = load_config(config, overrides)
-        run_dir = increment_path(Path(project) / name, exist_ok=exist_ok)
-    with RunLock(run_dir):
+        check_output_folder(run_dir, "--resume")  # a run folder that cannot take a checkpoint fails now
+        with RunLock(run_dir):
+            sequences, evals = load_training_sequences(cfg, log)
+            return train_actions(cfg, sequences, run_dir, evals if cfg.export else (), resume=True, log=log)
+    cfg = load_config(config, overrides)
+    # checked and locked before any work; removed again when the run fails before it trained (no sequence ...)
+    with RunFolder(project, name, exist_ok) as folder:
         sequences, evals = load_training_sequences(cfg, log)
-        return train_actions(cfg, sequences, run_dir, evals if cfg.export else (), resume=bool(resume), log=log)
+        folder.created = False  # training starts: what it writes is kept, whatever happens from here
+        return train_actions(cfg, sequences, folder.path, evals if cfg.export else (), log=log)
 
 
 def export_run(run: str | os.PathLike, threads: int | None = None) -> Path:

@@ -12,7 +12,6 @@ run folder a file run gets (``commands.jsonl``, the overlays or ``overlay.mp4``,
 from __future__ import annotations
 
 import dataclasses
-import json
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -25,7 +24,7 @@ import numpy as np
 from uadlib.avoid.config import AvoidanceConfig
 from uadlib.avoid.pipeline import AvoidancePipeline, FrameOutcome
 from uadlib.avoid.record import AvoidRecorder
-from uadlib.core.files import atomic_write
+from uadlib.core.files import write_json
 from uadlib.runtime.results import Detection
 from uadlib.sim.flight.calibration import rig_calibration
 from uadlib.sim.flight.course import make_course
@@ -146,8 +145,7 @@ def fly_course(
     finally:
         seconds = round(time.perf_counter() - start, 2)
     metrics = result.summary()
-    with atomic_write(save_dir / "flight.json", "w", fsync=False, encoding="utf-8") as f:
-        f.write(json.dumps(metrics, indent=2, default=float) + "\n")
+    write_json(save_dir / "flight.json", metrics)  # strict JSON: a metric with no value (NaN) is null
     top_view = _plot(result, save_dir / "flight.png")
     label = TRUTH_LABEL if truth is not None else str(model if model is not None else type(detector).__name__)
     report = [_flight_line(result, metrics, seed, label, top_view)]
