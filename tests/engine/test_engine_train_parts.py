@@ -187,3 +187,26 @@ def test_all_finite():
     assert all_finite({"a": torch.ones(2), "n": torch.tensor(3)})
     assert not all_finite({"a": torch.tensor([1.0, float("nan")])})
     assert not all_finite({"a": torch.tensor([float("inf")])})
+
+
+def test_results_csv_rows_are_added_by_an_atomic_rewrite(tmp_path, monkeypatch):
+    """A failed write (a full disk) leaves the previous log whole, never half a row."""
+    import csv as csv_module
+    import errno
+
+    from uadlib.engine.results import ResultsCSV
+
+    log = ResultsCSV(tmp_path / "results.csv")
+    log.append({"epoch": 1, "loss": 0.5})
+    log.append({"epoch": 2, "loss": 0.25})
+    before = (tmp_path / "results.csv").read_bytes()
+
+    def full_disk(self, rows):  # half a row goes out, then the disk is full
+        self.writer.writerow(["3", "0.1"])
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(csv_module.DictWriter, "writerows", full_disk)
+    with pytest.raises(OSError):
+        log.append({"epoch": 3, "loss": 0.125})
+    assert (tmp_path / "results.csv").read_bytes() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["results.csv"]  # no temporary file left

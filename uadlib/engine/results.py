@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import csv
+import io
 import math
 import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
+from uadlib.core.files import atomic_write
 from uadlib.core.plotting import new_figure
 
 
@@ -27,24 +29,31 @@ class ResultsCSV:
                 rows = list(csv.DictReader(f))
             kept = [r for r in rows if int(float(r["epoch"])) <= keep_until]
             if kept:
-                self._write(kept, list(rows[0].keys()), "w")
+                self._write(kept, list(rows[0].keys()))
             else:
                 self.path.unlink()
 
-    def _write(self, rows: Sequence[Mapping], fields: list[str], mode: str) -> None:
-        with open(self.path, mode, newline="") as f:
-            writer = csv.DictWriter(f, fieldnames=fields)
-            if mode == "w":
-                writer.writeheader()
-            writer.writerows(rows)
+    def _write(self, rows: Sequence[Mapping], fields: list[str], keep: str = "") -> None:
+        """Write ``keep`` (the file's text so far) and ``rows`` through an atomic rewrite: a full disk or a
+        kill leaves the previous file whole and names the file, where an append would leave half a row."""
+        buffer = io.StringIO()
+        writer = csv.DictWriter(buffer, fieldnames=fields)
+        if not keep:
+            writer.writeheader()
+        writer.writerows(rows)
+        with atomic_write(self.path, "w", fsync=False, encoding="utf-8") as f:
+            f.write(keep + buffer.getvalue())
 
     def append(self, row: Mapping[str, float]) -> None:
+        """Add one epoch's row; the columns are the file's (a key it lacks is dropped, a missing one empty)."""
         if self.path.is_file():
-            with open(self.path, newline="") as f:
-                fields = next(csv.reader(f), None) or list(row)
-            self._write([{k: _fmt(row.get(k)) for k in fields}], fields, "a")
-        else:
-            self._write([{k: _fmt(v) for k, v in row.items()}], list(row), "w")
+            with open(self.path, newline="", encoding="utf-8") as f:  # keep its line ends as written
+                text = f.read()
+            fields = next(csv.reader(io.StringIO(text)), None)
+            if fields:
+                self._write([{k: _fmt(row.get(k)) for k in fields}], fields, keep=text)
+                return
+        self._write([{k: _fmt(v) for k, v in row.items()}], list(row))
 
     def read(self) -> list[dict[str, float]]:
         if not self.path.is_file():
