@@ -32,6 +32,7 @@ def _csv(path):
         return list(csv.DictReader(f))
 
 
+@pytest.mark.slow  # shares a two-arm, two-seed ablation (about 14 s)
 def test_a_flat_curve_stops_the_seed_and_says_so(flat):
     _, results, _ = flat
     for arm in ("a", "b"):
@@ -45,6 +46,7 @@ def test_a_flat_curve_stops_the_seed_and_says_so(flat):
             assert len(_csv(run_dir / "results.csv")) == 2
 
 
+@pytest.mark.slow  # shares a two-arm, two-seed ablation (about 14 s)
 def test_the_table_records_epochs_plateau_and_time(flat):
     _, results, _ = flat
     rows = {r["arm"]: r for r in _csv(results / "table.csv")}
@@ -53,6 +55,7 @@ def test_the_table_records_epochs_plateau_and_time(flat):
     assert "plateau" in (results / "table.md").read_text()
 
 
+@pytest.mark.slow  # shares a two-arm, two-seed ablation (about 14 s)
 def test_curves_hold_every_arm_seed_and_epoch(flat):
     _, results, _ = flat
     rows = _csv(results / "curves.csv")
@@ -64,6 +67,7 @@ def test_curves_hold_every_arm_seed_and_epoch(flat):
     assert float(rows[-1]["mAP50"]) == pytest.approx(float(seed_csv[-1]["metrics/mAP50"]), rel=1e-5)
 
 
+@pytest.mark.slow  # shares a two-arm, two-seed ablation (about 14 s)
 def test_neighbouring_arms_are_compared_with_welch(flat):
     _, results, lines = flat
     rows = {r["arm"]: r for r in _csv(results / "table.csv")}
@@ -74,6 +78,7 @@ def test_neighbouring_arms_are_compared_with_welch(flat):
     assert len(said) == 1 and "Welch t =" in said[0] and "spread" in said[0]
 
 
+@pytest.mark.slow  # shares a two-arm, two-seed ablation (about 14 s)
 def test_a_seed_stopped_at_its_plateau_is_not_trained_on_after_a_kill(flat, monkeypatch):
     recipe, results, _ = flat
     seed = results / "arms" / "a" / "seed0"
@@ -87,6 +92,7 @@ def test_a_seed_stopped_at_its_plateau_is_not_trained_on_after_a_kill(flat, monk
     assert json.loads((seed / "eval.json").read_text())["epochs_trained"] == 2
 
 
+@pytest.mark.slow  # shares a two-arm, two-seed ablation (about 14 s)
 def test_changing_the_plateau_is_a_changed_configuration(flat, tmp_path):
     recipe, results, _ = flat
     import yaml

@@ -72,6 +72,7 @@ def ddp_setup(tmp_path):
     ], env
 
 
+@pytest.mark.slow  # two torchrun processes: about 11 s
 def test_torchrun_two_processes_gloo(tmp_path):
     cmd, env = ddp_setup(tmp_path)
     proc = run_group(cmd, tmp_path, env, timeout=180)

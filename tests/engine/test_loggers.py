@@ -51,6 +51,7 @@ def tracked(uad_1cls, tmp_path_factory, readers):
     return run, seen
 
 
+@pytest.mark.slow  # a two-epoch training with both loggers: about 16 s
 def test_tensorboard_scalars_match_results_csv(tracked, readers):
     run, seen = tracked
     assert seen == [1, 2]
@@ -68,6 +69,7 @@ def test_tensorboard_scalars_match_results_csv(tracked, readers):
     assert pred.step == 2 and pred.width == 4 * 64 and pred.height == 64  # the four validation images
 
 
+@pytest.mark.slow  # a two-epoch training with both loggers: about 16 s
 def test_mlflow_params_metrics_and_artifacts(tracked, readers):
     run, _ = tracked
     client, mrun = mlflow_run(run, readers)

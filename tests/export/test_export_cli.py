@@ -38,6 +38,7 @@ def _one_line_error(err: str, *words: str) -> None:
         assert w in lines[0], (w, lines[0])
 
 
+@pytest.mark.slow  # a new interpreter that imports torch (in-process tests cover the same paths)
 def test_cli_success_through_python_m(tmp_path):
     out = tmp_path / "x.onnx"
     res = _cli("yolov8n.yaml", "--imgsz", "60", "90", "--nc", "2", "--out", str(out), "--threads", "1")
@@ -49,6 +50,7 @@ def test_cli_success_through_python_m(tmp_path):
     assert out.is_file() and read_metadata(out)["imgsz"] == [64, 96]
 
 
+@pytest.mark.slow  # a new interpreter that imports torch (in-process tests cover the same paths)
 def test_cli_error_through_python_m(tmp_path):
     res = _cli(str(tmp_path / "missing.pt"))
     assert res.returncode == 2

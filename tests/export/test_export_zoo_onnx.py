@@ -8,12 +8,14 @@ from uadlib import build_model
 from uadlib.export import export_onnx, verify_onnx
 from uadlib.models.zoo import zoo_files
 
-# The full-size DyHead tower takes ~12 s to trace; the default run exports a small DyHead instead
-# (test_export_detector.py), and the full one runs with -m slow. V2 and V3 (~4 s each) share their
-# deformable blocks with V4 and their layouts with Base and V1, which the default run exports.
-LONG = {"yolov8n-obb-cbam-dyhead.yaml", "yolov8n-obb-dyhead.yaml", "yolov9t.yaml", "gold-yolo-n.yaml"}
-LONG |= {"uad-yolov8-v2.yaml", "uad-yolov8-v3.yaml"}
-ZOO = [pytest.param(f, marks=pytest.mark.slow) if f in LONG else f for f in zoo_files()]
+# The default run exports the papers' models (YOLOv8n, and those with blocks of their own: Base, V1 and V4 of
+# paper 000, YOLOv8n-OBB and +CBAM of paper 004, YOLOv5s and its CBAMC3/GELU variant); the comparison zoo
+# (2-5 s each), V2 and V3 (which share their deformable blocks with V4 and their layouts with Base and V1)
+# and the full-size DyHead tower (~12 s; test_export_detector.py exports a small one by default) run with
+# -m slow.
+DEFAULT = {"yolov8.yaml", "uad-yolov8-base.yaml", "uad-yolov8-v1.yaml", "uad-yolov8-v4.yaml", "yolov8-obb.yaml"}
+DEFAULT |= {"yolov8n-obb-cbam.yaml", "yolov5.yaml", "yolov5s-cbamc3-gelu.yaml"}
+ZOO = [f if f in DEFAULT else pytest.param(f, marks=pytest.mark.slow) for f in zoo_files()]
 STANDARD_DOMAINS = {"", "ai.onnx"}
 
 

@@ -12,10 +12,11 @@ from uadlib.profile import count_flops_all, count_flops_conv_modules, count_para
 GOLDEN = yaml.safe_load((Path(__file__).parent / "golden_counts.yaml").read_text())
 ROWS = [(name, i, row) for name, rows in GOLDEN.items() for i, row in enumerate(rows)]
 PARAMS = [pytest.param(name, row, id=f"{name}-nc{row['nc']}") for name, _, row in ROWS]
-# the GFLOPs counts (traced forwards at 640) of a config's first row run by default, its other rows under
-# -m slow: a config pinned at several class counts costs the default run one count
+# the GFLOPs counts (traced forwards at 640, ~3 s each) of the papers' models' first rows run by default;
+# the comparison zoo's and the other class counts run under -m slow (every parameter count runs by default)
+PAPERS = {"yolov8n.yaml", "yolov8n-obb.yaml", "yolov5s.yaml", "uad-yolov8-v4.yaml", "yolov8n-obb-cbam.yaml"}
 GFLOPS = [
-    pytest.param(name, row, marks=[pytest.mark.slow] if i else [], id=f"{name}-nc{row['nc']}")
+    pytest.param(name, row, marks=[pytest.mark.slow] if i or name not in PAPERS else [], id=f"{name}-nc{row['nc']}")
     for name, i, row in ROWS
     if "gflops_conv" in row or "reference_gflops" in row
 ]

@@ -11,8 +11,14 @@ from uadlib.sim.road.scenarios import ObstacleVehicle, RoadScenario, paper_road_
 SHORT = 18.0
 
 
-@pytest.mark.parametrize("speed_kmh", [50.0, 70.0])
-@pytest.mark.parametrize("perception", ["clean", "noisy"])
+# one scenario (~5 s) runs by default, the other three with -m slow
+@pytest.mark.parametrize(
+    ("speed_kmh", "perception"),
+    [
+        (50.0, "clean"),
+        *(pytest.param(v, p, marks=pytest.mark.slow) for v, p in ((70.0, "clean"), (50.0, "noisy"), (70.0, "noisy"))),
+    ],
+)
 def test_short_scenario_has_no_collision(speed_kmh, perception):
     result = run_road_scenario(paper_road_scenario(speed_kmh, duration=SHORT), perception, seed=0)
     assert not result.collided
