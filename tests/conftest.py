@@ -1,3 +1,4 @@
+import logging
 import os
 from pathlib import Path
 
@@ -15,6 +16,16 @@ def pytest_collection_modifyitems(config, items):
     for item in items:
         if "gpu" in item.keywords and not has_cuda:
             item.add_marker(skip_gpu)
+
+
+@pytest.fixture(autouse=True)
+def uadlib_log_level():
+    """A command's --quiet / --verbose sets the ``uadlib`` logger's level for the whole process: restored after
+    every test, so that the next one sees the default."""
+    logger = logging.getLogger("uadlib")
+    level = logger.level
+    yield
+    logger.setLevel(level)
 
 
 @pytest.fixture

@@ -121,7 +121,7 @@ def test_dataset_survives_every_kind_and_reports_once(tmp_path, capsys):
     for name in (
         "broken.jpg",
         "nolabel.png",
-        "empty.txt",
+        "empty.png",  # background images: named by the image, on one line
         "cols.txt",
         "nonnum.txt",
         "cls.txt",

@@ -9,6 +9,7 @@ The commands run in-process (``main([...])``); tiny models, 64 px, one or two ep
 
 from __future__ import annotations
 
+import os
 import pickle
 from pathlib import Path
 
@@ -327,3 +328,35 @@ def test_uad_ablate_disk_that_fills_during_an_arm_stops_the_recipe_in_one_line(t
         assert "No space left on device" in err and str(arms_dir / "a") in err, err
         assert read_checkpoint(arms_dir / "a" / "seed0" / "weights" / "last.pt")["epoch"] == 0  # epoch 1's, whole
         assert not (arms_dir / "b").exists()  # the other arm, which would fail alike, never started
+
+
+# -- one owner per folder: a folder held by another run (its RunLock) ---------------------------------------------
+
+
+def test_uad_track_train_on_a_folder_in_use_is_refused_naming_the_owner(tmp_path, action_config, capsys):
+    from uadlib.core.files import RunLock
+
+    (tmp_path / "runs" / "exp").mkdir(parents=True)
+    (tmp_path / "runs" / "exp" / "kept.txt").write_text("the other run's file")
+    with RunLock(tmp_path / "runs" / "exp"):  # flock conflicts across open files, in one process too
+        argv = [str(action_config), "--project", str(tmp_path / "runs"), "--name", "exp", "--exist-ok", "--quiet"]
+        assert track_train_main(argv) == 2
+    line = one_line(capsys, "uad-track-train")
+    assert "in use by another run" in line and f"pid {os.getpid()}" in line
+    assert (tmp_path / "runs" / "exp" / "kept.txt").read_text() == "the other run's file"
+
+
+def test_uad_ablate_skips_an_arm_another_process_runs_and_says_so(tmp_path, recipe, capsys, caplog):
+    """Arms are shared, not refused: two uad-ablate processes on one recipe split its arms between them (a
+    SLURM array does so on purpose), so an arm whose lock another process holds is left to it and named."""
+    from uadlib.core.files import RunLock
+
+    arm = tmp_path / "runs" / "micro" / "arms" / "a"
+    arm.mkdir(parents=True)
+    with RunLock(arm):
+        status = ablate_main([str(recipe), "--project", str(tmp_path / "runs"), "--arm", "a"])
+    captured = capsys.readouterr()
+    text = captured.out + captured.err + caplog.text
+    assert status == 0 and "Traceback" not in captured.err
+    assert "arm a busy" in text and f"in use by another run (pid {os.getpid()})" in text
+    assert not (arm / "status.json").exists()  # the owner's folder is left as it was

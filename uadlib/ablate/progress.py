@@ -12,6 +12,10 @@ import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from uadlib.core.log import get_logger
+
+LOG = get_logger(__name__)
+
 
 def duration(seconds: float) -> str:
     """``95`` -> ``1 min 35 s``; ``4000`` -> ``1 h 7 min``."""
@@ -45,10 +49,10 @@ class Progress:
     Args:
         units: ``(arm, seed, epochs)`` in the order they run.
         jobs: parallel processes (the time left is divided among them).
-        printer: where lines go (``print`` by default).
+        printer: where lines go (default: INFO records of the ``uadlib`` logger).
     """
 
-    def __init__(self, units: Sequence[tuple[str, int, int]], jobs: int = 1, printer: Callable[[str], None] = print):
+    def __init__(self, units: Sequence[tuple[str, int, int]], jobs: int = 1, printer: Callable[[str], None] = LOG.info):
         self.units = list(units)
         self.arms = list(dict.fromkeys(a for a, _, _ in self.units))
         self.jobs = max(1, jobs)

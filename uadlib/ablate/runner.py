@@ -26,10 +26,13 @@ from uadlib.ablate.progress import Progress, duration
 from uadlib.ablate.recipe import Recipe, RecipeError, parse_recipe, read_recipe
 from uadlib.ablate.table import collect, significance_lines, write_table
 from uadlib.core.files import RunDirLocked, RunLock, check_output_folder, check_run_name, write_json
+from uadlib.core.log import get_logger
 from uadlib.engine.data_setup import locate_data
 from uadlib.engine.distributed import select_device
 from uadlib.models.builder import ConfigError
 from uadlib.models.zoo import locate as locate_model
+
+LOG = get_logger(__name__)
 
 POLL_S = 1.0
 STATE_FILE = "ablate.json"
@@ -128,7 +131,7 @@ def run(
     name: str | None = None,
     threads: int | None = None,
     device: str | None = None,
-    printer: Callable[[str], None] = print,
+    printer: Callable[[str], None] = LOG.info,
 ) -> Path:
     """Train, evaluate and profile the recipe's arms (``arm``: just that one); returns the results folder.
 

@@ -13,7 +13,14 @@ from __future__ import annotations
 import sys
 from collections.abc import Sequence
 
-from uadlib.cli.args import OneLineParser, guarded, needs_training_packages, positive_int
+from uadlib.cli.args import (
+    OneLineParser,
+    add_verbosity_arguments,
+    apply_verbosity,
+    guarded,
+    needs_training_packages,
+    positive_int,
+)
 
 PROG = "uad-ablate"
 
@@ -55,6 +62,7 @@ def build_parser() -> OneLineParser:
     ap.add_argument("--device", default=None, help="cpu, 0, cuda:0 ... (default: the recipe's, else CUDA if present)")
     ap.add_argument("--project", default="runs/ablate", help="parent of results folders (default runs/ablate)")
     ap.add_argument("--name", default=None, help="results folder name (default: the recipe's name)")
+    add_verbosity_arguments(ap)
     return ap
 
 
@@ -63,6 +71,7 @@ def build_parser() -> OneLineParser:
 def main(argv: Sequence[str] | None = None) -> int:
     ap = build_parser()
     ns = ap.parse_args(argv)
+    apply_verbosity(ns)
     if ns.report and (ns.emit or ns.arm):
         ap.error("--report builds the table of every arm; it takes neither --arm nor --emit")
     # lazy: torch and the models load only after the arguments parsed, so --help and usage errors are instant

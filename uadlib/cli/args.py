@@ -65,6 +65,27 @@ def add_run_folder_arguments(ap: argparse.ArgumentParser, project: str) -> None:
     ap.add_argument("--exist-ok", action="store_true", help="reuse project/name instead of incrementing")
 
 
+def add_verbosity_arguments(ap: argparse.ArgumentParser, quiet: str = "") -> None:
+    """-q/--quiet and -v/--verbose, which exclude each other: the ``uadlib`` logger's level (warnings only;
+    DEBUG details). ``quiet`` describes what else the command's --quiet leaves out (a progress bar ...)."""
+    group = ap.add_mutually_exclusive_group()
+    group.add_argument(
+        "-q", "--quiet", action="store_true", help="only warnings and errors" + (f"; {quiet}" if quiet else "")
+    )
+    group.add_argument("-v", "--verbose", action="store_true", help="also the library's detail (DEBUG) messages")
+
+
+def apply_verbosity(args: argparse.Namespace) -> None:
+    """Set the ``uadlib`` logger's level from --quiet / --verbose; neither leaves it as it is (the default,
+    or ``UADLIB_VERBOSITY``)."""
+    from uadlib.core.log import set_verbosity
+
+    if getattr(args, "quiet", False):
+        set_verbosity("quiet")
+    elif getattr(args, "verbose", False):
+        set_verbosity("verbose")
+
+
 def one_line(error: BaseException, limit: int = 600) -> str:
     """An error message on one line: its first line, then the gist of the rest (a data report ...)."""
     lines = [ln.strip() for ln in str(error).splitlines() if ln.strip()] or [type(error).__name__]

@@ -26,6 +26,8 @@ from uadlib.cli.args import (
     OneLineParser,
     add_backend_arguments,
     add_run_folder_arguments,
+    add_verbosity_arguments,
+    apply_verbosity,
     finish_frames_run,
     guarded,
     non_negative_int,
@@ -76,7 +78,7 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--video", action="store_true", help="write overlay.mp4 instead of one overlay image per frame")
     ap.add_argument("--no-draw", action="store_true", help="write no overlays")
     add_run_folder_arguments(ap, "runs/avoid")
-    ap.add_argument("--quiet", action="store_true", help="no per-frame JSON on stdout, no progress bar")
+    add_verbosity_arguments(ap, quiet="no per-frame JSON on stdout, no progress bar")
     return ap
 
 
@@ -248,6 +250,7 @@ def _in_run_folder(args, settings, body, source: str) -> int:
 def main(argv: list[str] | None = None) -> int:
     ap = build_parser()
     args = ap.parse_args(argv)
+    apply_verbosity(args)
     from uadlib.core.settings import SettingsError, dump_settings
 
     try:

@@ -16,7 +16,14 @@ import sys
 import warnings
 from collections.abc import Sequence
 
-from uadlib.cli.args import OneLineParser, guarded, needs_training_packages, positive_int
+from uadlib.cli.args import (
+    OneLineParser,
+    add_verbosity_arguments,
+    apply_verbosity,
+    guarded,
+    needs_training_packages,
+    positive_int,
+)
 
 PROG = "uad-export"
 
@@ -48,7 +55,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ap.add_argument(
         "--deform-op",
-        choices=("DeformConv", "GridSample"),
+        choices=("DeformConv", "GridSample", "GridSampleConv"),
         default=None,
         help="ONNX form of the deformable convs (default: DeformConv from opset 19 on)",
     )
@@ -86,6 +93,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=os.cpu_count() or 1,
         help="onnxruntime threads for the latency figure (default: all cores)",
     )
+    add_verbosity_arguments(ap)
     return ap
 
 
@@ -134,6 +142,7 @@ def _one_line(e: Exception) -> str:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    apply_verbosity(args)
     imgsz = _imgsz(parser, args.imgsz)
     if args.out is not None and os.path.isdir(args.out):  # --out names the file (the library takes a folder too)
         print(f"{PROG}: error: --out {args.out} is a folder; give the file to write (NAME.onnx)", file=sys.stderr)

@@ -5,7 +5,13 @@ from __future__ import annotations
 import argparse
 import sys
 
-from uadlib.cli.args import OneLineParser, needs_training_packages, positive_int
+from uadlib.cli.args import (
+    OneLineParser,
+    add_verbosity_arguments,
+    apply_verbosity,
+    needs_training_packages,
+    positive_int,
+)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -15,12 +21,14 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--imgsz", type=positive_int, default=640, help="image size for shapes and GFLOPs")
     parser.add_argument("--activation", default=None, help="override the activation, e.g. GELU")
     parser.add_argument("--no-flops", action="store_true", help="skip the GFLOPs count")
+    add_verbosity_arguments(parser)
     return parser
 
 
 @needs_training_packages("uad-info")
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    apply_verbosity(args)
 
     from uadlib.models import ConfigError, build_model, load_model
     from uadlib.profile import profile

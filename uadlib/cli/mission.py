@@ -11,19 +11,21 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from uadlib.cli.args import OneLineParser, guarded, non_negative_int
+from uadlib.cli.args import OneLineParser, add_verbosity_arguments, apply_verbosity, guarded, non_negative_int
 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = OneLineParser(prog="uad-mission", description="Simulate the radar + vision avoidance mission.")
     parser.add_argument("--out", default="runs/mission/mission.png", help="PNG to write (default %(default)s)")
     parser.add_argument("--seed", type=non_negative_int, default=0, help="random seed of the sensor noise")
+    add_verbosity_arguments(parser)
     return parser
 
 
 @guarded("uad-mission")
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    apply_verbosity(args)
     from uadlib.core.files import check_output_folder
 
     check_output_folder(Path(args.out).parent, "--out's folder")  # before the missions are simulated

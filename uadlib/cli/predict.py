@@ -18,6 +18,8 @@ from uadlib.cli.args import (
     OneLineParser,
     add_backend_arguments,
     add_run_folder_arguments,
+    add_verbosity_arguments,
+    apply_verbosity,
     guarded,
     positive_int,
     unit_interval,
@@ -71,7 +73,7 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--save-json", action="store_true", help="write predictions.json")
     ap.add_argument("--no-draw", action="store_true", help="do not write annotated images and videos")
     add_run_folder_arguments(ap, "runs/predict")
-    ap.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_verbosity_arguments(ap, quiet="no progress bar")
     return ap
 
 
@@ -122,6 +124,7 @@ def build_detector(args):
 @guarded(PROG, "the records written so far are closed")
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    apply_verbosity(args)
     from uadlib.core.files import RunDirLocked, check_output_folder, check_run_name
     from uadlib.runtime import RuntimeInputError
 

@@ -13,7 +13,15 @@ import argparse
 from collections.abc import Sequence
 from pathlib import Path
 
-from uadlib.cli.args import OneLineParser, guarded, non_negative_int, positive_int, unit_interval
+from uadlib.cli.args import (
+    OneLineParser,
+    add_verbosity_arguments,
+    apply_verbosity,
+    guarded,
+    non_negative_int,
+    positive_int,
+    unit_interval,
+)
 
 KINDS = ("uad", "landing", "flight", "pursuit", "pursuit-sequences")
 
@@ -58,6 +66,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--n-frames", type=positive_int, default=150, help="pursuit-sequences: frames per sequence (default 150)"
     )
+    add_verbosity_arguments(parser)
     return parser
 
 
@@ -65,6 +74,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    apply_verbosity(args)
     from uadlib.core.files import check_output_folder
 
     check_output_folder(Path(args.out).parent, "OUT's parent")  # before any image is rendered

@@ -23,6 +23,8 @@ from uadlib.cli.args import (
     OneLineParser,
     add_backend_arguments,
     add_run_folder_arguments,
+    add_verbosity_arguments,
+    apply_verbosity,
     finish_frames_run,
     guarded,
     one_line,
@@ -83,7 +85,7 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--frames", action="store_true", help="write annotated frames/*.jpg instead of track.mp4")
     ap.add_argument("--no-draw", action="store_true", help="write no annotated frames")
     add_run_folder_arguments(ap, "runs/track")
-    ap.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_verbosity_arguments(ap, quiet="no progress bar")
     return ap
 
 
@@ -154,6 +156,7 @@ def _run(args, settings):
 def main(argv: list[str] | None = None) -> int:
     ap = build_parser()
     args = ap.parse_args(argv)
+    apply_verbosity(args)
     from uadlib.core.settings import SettingsError, dump_settings
 
     try:

@@ -17,6 +17,8 @@ import sys
 from uadlib.cli.args import (
     OneLineParser,
     add_run_folder_arguments,
+    add_verbosity_arguments,
+    apply_verbosity,
     guarded,
     needs_training_packages,
     non_negative_int,
@@ -41,7 +43,7 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--resume", metavar="RUN", help="continue the run in this folder (or its weights/last.pt)")
     ap.add_argument("--export", metavar="RUN", help="export RUN/weights/best.pt to best.onnx and stop")
     add_run_folder_arguments(ap, "runs/track-train")
-    ap.add_argument("--quiet", action="store_true", help="no progress lines")
+    add_verbosity_arguments(ap, quiet="no progress lines")
     return ap
 
 
@@ -88,6 +90,7 @@ def _main(args) -> int:
 @guarded(PROG, interrupted="continue with --resume RUN (weights/last.pt holds the last saved step)")
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    apply_verbosity(args)
     from uadlib.core.files import RunDirLocked
 
     try:

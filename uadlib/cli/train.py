@@ -14,7 +14,14 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from uadlib.cli.args import OneLineParser, guarded, needs_training_packages, one_line
+from uadlib.cli.args import (
+    OneLineParser,
+    add_verbosity_arguments,
+    apply_verbosity,
+    guarded,
+    needs_training_packages,
+    one_line,
+)
 
 PROG = "uad-train"
 
@@ -33,6 +40,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--resume", metavar="RUN_DIR", help="continue the run in RUN_DIR (or from its last.pt)")
     parser.add_argument("--defaults", action="store_true", help="print the default configuration and exit")
+    add_verbosity_arguments(parser)
     return parser
 
 
@@ -41,12 +49,15 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     ns = parser.parse_args(argv)
+    apply_verbosity(ns)
     recipe, items = None, list(ns.args)
     if items and "=" not in items[0]:
         recipe = items.pop(0)
     stray = [a for a in items if "=" not in a]
     if stray and not ns.defaults:
         parser.error(f"expected key=value overrides after the recipe, got {stray}")
+    # the flags also set the keys they stand for, before the user's own keys (which win for that key)
+    items = (["verbose=false", "progress=false"] if ns.quiet else ["verbose=true"] if ns.verbose else []) + items
     # lazy: uadlib.engine imports torch and the models; --help and usage errors must not wait for them
     from uadlib.data.dataset_yaml import DatasetYAMLError
     from uadlib.engine.callbacks import CallbackError

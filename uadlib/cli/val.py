@@ -14,6 +14,8 @@ from typing import TYPE_CHECKING
 from uadlib.cli.args import (
     OneLineParser,
     add_backend_arguments,
+    add_verbosity_arguments,
+    apply_verbosity,
     guarded,
     needs_training_packages,
     non_negative_int,
@@ -82,6 +84,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="metrics: yolo (the YOLO convention, default), coco (the COCO evaluation tool's twelve "
         "statistics) or both; see docs/metrics.md",
     )
+    add_verbosity_arguments(ap)
     return ap
 
 
@@ -118,6 +121,7 @@ def _check_args(args: argparse.Namespace) -> str | None:
 @guarded("uad-val", "nothing was written (the results are written at the end)")
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    apply_verbosity(args)
     problem = _check_args(args)
     if problem:
         print(f"uad-val: {problem}", file=sys.stderr)
@@ -187,7 +191,7 @@ def _run(args: argparse.Namespace) -> int:
         save_json=args.save_json,
         plots=not args.no_plots,
         protocol=args.protocol,
-        progress=True,
+        progress=not args.quiet,
     )
     _print_results(results)
     return 0

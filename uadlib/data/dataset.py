@@ -16,6 +16,7 @@ from torch.utils.data import Dataset
 from uadlib.core.boxes import corners2xywhr, corners2xyxy, xywh2xyxy, xywhr2corners, xyxy2corners
 from uadlib.core.compat import ModelMismatch, label_task_problem
 from uadlib.core.images import read_image
+from uadlib.core.log import get_logger
 from uadlib.data.augment.affine import random_affine
 from uadlib.data.augment.defaults import merge_hyp
 from uadlib.data.augment.letterbox import rect_shapes, resize_long_side
@@ -28,6 +29,7 @@ from .dataset_yaml import resolve_images
 from .labels import label_columns
 from .scan import scan_dataset
 
+LOG = get_logger(__name__)
 MAX_LOAD_RETRIES = 10
 
 
@@ -99,8 +101,10 @@ class YOLODataset(Dataset):
         # single_cls keeps every class id (no upper bound) and relabels them all 0 afterwards
         scan_nc = None if single_cls else nc
         records, self.report, self.from_cache = scan_dataset(images, task, scan_nc, name, use_cache=cache_labels)
-        if verbose:
-            print(self.report.summary("from the label cache" if self.from_cache else ""))
+        if verbose:  # the background files one per line only at DEBUG (--verbose): the summary counts them
+            LOG.info(self.report.summary("from the label cache" if self.from_cache else ""))
+            if self.report.background_listing():
+                LOG.debug(self.report.background_listing())
         if len(records["im_files"]) == 0:
             raise ValueError(f"{name}: none of the {len(images)} images is usable:\n{self.report.summary()}")
         problem = label_task_problem(task, label_columns(records["label_files"]), f"{name} labels")

@@ -26,6 +26,9 @@ PROBLEM_KINDS: dict[str, str] = {
 }
 
 SUMMARY_FILES = 20  # files named per kind in the printed summary; the attribute holds them all
+# kept as background images, not wrong: one line with a few names each (the detail lists them all)
+BACKGROUND_KINDS = ("missing_label", "empty_label")
+BACKGROUND_NAMES = 3
 
 
 @dataclass
@@ -101,11 +104,32 @@ class DatasetReport:
             entries = self.problems.get(kind)
             if not entries:
                 continue
+            if kind in BACKGROUND_KINDS:
+                lines.append(self.background_line(kind))
+                continue
             lines.append(f"  {len(entries)} x {kind} ({PROBLEM_KINDS[kind]}):")
             for entry in entries[:SUMMARY_FILES]:
                 lines.append(f"    {entry}")
             if len(entries) > SUMMARY_FILES:
                 lines.append(f"    ... and {len(entries) - SUMMARY_FILES} more (all listed in dataset.report)")
+        return "\n".join(lines)
+
+    def background_line(self, kind: str) -> str:
+        """One summary line for a background kind: the count and the first images' names (not their folders)."""
+        entries = self.problems.get(kind, [])
+        names = ", ".join(_background_name(e) for e in entries[:BACKGROUND_NAMES])
+        more = f" (+{len(entries) - BACKGROUND_NAMES} more)" if len(entries) > BACKGROUND_NAMES else ""
+        return f"  {len(entries)} x {kind} ({PROBLEM_KINDS[kind]}): {names}{more}"
+
+    def background_listing(self) -> str:
+        """Every background entry with its paths, one per line ('' when there is none): the detail of the
+        summary's background lines."""
+        lines = []
+        for kind in BACKGROUND_KINDS:
+            entries = self.problems.get(kind, [])
+            if entries:
+                lines.append(f"{self.name}: {len(entries)} x {kind} ({PROBLEM_KINDS[kind]}):")
+                lines += [f"    {e}" for e in entries]
         return "\n".join(lines)
 
     def to_json(self) -> str:
@@ -123,3 +147,11 @@ class DatasetReport:
     def from_json(cls, text: str) -> DatasetReport:
         d = json.loads(text)
         return cls(d["name"], d["n_images"], d["n_valid"], d["n_boxes"], d["problems"])
+
+
+def _background_name(entry: str) -> str:
+    """The file name a background entry is about: the image its detail names (the scan writes
+    ``LABEL: background image IMAGE``), else the label file."""
+    label, _, detail = entry.partition(": ")
+    shown = detail.removeprefix("background image ") if detail.startswith("background image ") else label
+    return shown.replace("\\", "/").rsplit("/", 1)[-1]

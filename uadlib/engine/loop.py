@@ -21,10 +21,13 @@ import torch
 from torch import nn
 from tqdm import tqdm
 
+from uadlib.core.log import get_logger
 from uadlib.engine.distributed import DistContext, any_rank
 from uadlib.engine.ema import ModelEMA
 from uadlib.engine.guard import NonFiniteGuard, StepSnapshot, all_finite_tensors
 from uadlib.engine.optim import accumulation_steps, apply_warmup, set_epoch_lr, warmup_iterations
+
+LOG = get_logger(__name__)
 
 
 @dataclass(frozen=True)
@@ -111,7 +114,7 @@ class EpochLoop:
         if n and epoch >= s.epochs - n and p.dataset is not None and p.dataset.mosaic_enabled:
             p.dataset.close_mosaic()
             if p.ctx.main and s.verbose:
-                print(f"epoch {epoch + 1}: mosaic and mixup off for the last {s.epochs - epoch} epochs")
+                LOG.info(f"epoch {epoch + 1}: mosaic and mixup off for the last {s.epochs - epoch} epochs")
 
     def run(self, epoch: int) -> list[float]:
         """Train one epoch; returns the mean of each loss item over the finite batches."""

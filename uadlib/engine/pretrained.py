@@ -7,10 +7,13 @@ from pathlib import Path
 import torch
 from torch import nn
 
+from uadlib.core.log import get_logger
 from uadlib.core.resources import shipped_names, shipped_path
 from uadlib.engine import checkpoints as ck
 from uadlib.engine.config import TrainConfigError
 from uadlib.models.checkpoint import read_state_dict
+
+LOG = get_logger(__name__)
 
 
 def load_pretrained(model: nn.Module, path: str | Path, verbose: bool = True) -> int:
@@ -35,5 +38,5 @@ def load_pretrained(model: nn.Module, path: str | Path, verbose: bool = True) ->
         raise ValueError(f"{path}: no tensor matches the model by name and shape; not a compatible checkpoint")
     model.load_state_dict(matched, strict=False)
     if verbose:
-        print(f"weights: {len(matched)}/{len(own)} tensors loaded from {path}")
+        LOG.info(f"weights: {len(matched)}/{len(own)} tensors loaded from {path}")
     return len(matched)

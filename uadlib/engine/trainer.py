@@ -22,6 +22,7 @@ from torch import nn
 from uadlib.core import files
 from uadlib.core.files import RunDirLocked, RunFolder, RunLock, remove_orphan_temps, set_aside
 from uadlib.core.letterbox import round_to_stride
+from uadlib.core.log import LOGGER as LOG  # the run's messages (levels and handlers: uadlib.core.log)
 from uadlib.engine import checkpoints as ck
 from uadlib.engine.callbacks import Callback, CallbackError, Callbacks, epoch_info
 from uadlib.engine.config import RESUME_OVERRIDABLE, TrainConfigError, dump_config, resolve_config
@@ -319,7 +320,7 @@ class Trainer:
         if self.finished:  # nothing to train; validating again would only repeat the last results
             if self.cfg["verbose"]:
                 epochs = self.cfg["epochs"]
-                print(f"{self._resume[1]} is complete ({epochs}/{epochs} epochs); nothing to resume")  # type: ignore[index]
+                LOG.info(f"{self._resume[1]} is complete ({epochs}/{epochs} epochs); nothing to resume")  # type: ignore[index]
             self.run_dir = self._resume[1]  # type: ignore[index]
             return self.run_dir
         loop = None
@@ -450,9 +451,9 @@ class Trainer:
         if failed:
             raise CallbackError(failed)
         if early and self.main and self.cfg["verbose"]:
-            print(f"early stopping: no better fitness for {patience} epochs (best at epoch {self.best_epoch + 1})")
+            LOG.info(f"early stopping: no better fitness for {patience} epochs (best at epoch {self.best_epoch + 1})")
         elif stop and self.main and self.cfg["verbose"]:
-            print(f"stopped by a callback after epoch {epoch + 1}")
+            LOG.info(f"stopped by a callback after epoch {epoch + 1}")
         barrier(self._ctx)
         return early or stop
 
@@ -534,13 +535,13 @@ class Trainer:
             return
         n_params = sum(p.numel() for p in self.model.parameters())
         threads = f", {self._threads[0]} threads ({self._threads[1]})" if self._threads else ""
-        print(
+        LOG.info(
             f"uad-train: {self.cfg['model']} ({n_params:,} parameters, {self.task}, nc={self.data['nc']}) on "
             f"{self.data['yaml_file']} ({len(self.train_set)} training images), {self.device}, "
             f"world size {self._ctx.world_size}, batch {self.cfg['batch']} (nominal {self.cfg['nbs']}){threads}"
         )
         start = f"resuming at epoch {self.start_epoch + 1}" if self.start_epoch else "starting"
-        print(f"{start}; {self.cfg['epochs']} epochs; results in {self.run_dir}")
+        LOG.info(f"{start}; {self.cfg['epochs']} epochs; results in {self.run_dir}")
 
     def _print_epoch(self, epoch: int, losses: list[float], metrics: dict, seconds: float) -> None:
         if not self.cfg["verbose"]:
@@ -551,7 +552,7 @@ class Trainer:
                 f" | P {metrics['mp']:.3f} R {metrics['mr']:.3f} mAP50 {metrics['map50']:.4f} "
                 f"mAP50-95 {metrics['map50_95']:.4f}"
             )
-        print(f"epoch {epoch + 1}/{self.cfg['epochs']}: {text} | {seconds:.1f} s")
+        LOG.info(f"epoch {epoch + 1}/{self.cfg['epochs']}: {text} | {seconds:.1f} s")
 
     def _finish(self) -> None:
         if not self.main:
@@ -562,7 +563,7 @@ class Trainer:
         if self.val_loader is not None and best.is_file() and (self.cfg["plots"] or self.cfg["verbose"]):
             model = load_model(best).to(self.device)
             if self.cfg["verbose"]:
-                print(f"validating {best} (epoch {self.best_epoch + 1}):")
+                LOG.info(f"validating {best} (epoch {self.best_epoch + 1}):")
             validate(
                 model,
                 self.val_loader,

@@ -17,10 +17,13 @@ import torch
 from torch import nn
 from tqdm import tqdm
 
+from uadlib.core.log import get_logger
 from uadlib.metrics import DetectionMetrics, OBBMetrics
 from uadlib.metrics.report import format_coco_table, format_table
 from uadlib.ops.end2end import postprocessor
 from uadlib.ops.nms import non_max_suppression, non_max_suppression_obb
+
+LOG = get_logger(__name__)
 
 
 class ClassCountMismatch(ValueError):
@@ -234,8 +237,8 @@ def validate(
     results["speed"] = timer.per_image(n_images)
     if verbose:
         sp = results["speed"]
-        print(results["table"])
-        print(
+        LOG.info(results["table"])
+        LOG.info(
             f"Speed: {sp['preprocess']:.1f} ms pre-process, {sp['inference']:.1f} ms inference, "
             f"{sp['nms']:.1f} ms NMS per image"
         )

@@ -9,10 +9,13 @@ from typing import cast
 import torch
 from torch import nn
 
+from uadlib.core.log import get_logger
 from uadlib.models.builder import ConfigError
 from uadlib.models.graph import LayerGraph
 from uadlib.models.summary import model_summary
 from uadlib.nn.head import DetectionHead
+
+LOG = get_logger(__name__)
 
 
 class DetectionModel(LayerGraph):
@@ -117,7 +120,7 @@ class DetectionModel(LayerGraph):
     def info(self, imgsz: int = 640, verbose: bool = True) -> str:
         text = model_summary(self, imgsz)
         if verbose:
-            print(text)
+            LOG.info(text)
         return text
 
     def config(self) -> dict:

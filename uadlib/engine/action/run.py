@@ -25,6 +25,7 @@ import numpy as np
 import torch
 
 from uadlib.core.files import RunFolder, RunLock, atomic_write, check_output_folder
+from uadlib.core.log import get_logger
 from uadlib.engine.action.checkpoint import checkpoint_dict, net_from_checkpoint, read_action_checkpoint, restore_state
 from uadlib.engine.action.config import ActionTrainConfig, load_config, make_config
 from uadlib.engine.action.data import FramePool
@@ -41,6 +42,7 @@ from uadlib.engine.results import ResultsCSV
 from uadlib.models.checkpoint import atomic_save
 
 Log = Callable[[str], None]
+LOG = get_logger(__name__)  # the default Log: progress lines at INFO
 
 
 @dataclass
@@ -99,7 +101,7 @@ def train_actions(
     run_dir: str | Path,
     eval_sequences: Sequence = (),
     resume: bool = False,
-    log: Log = print,
+    log: Log = LOG.info,
 ) -> ActionTrainResult:
     """Train (or, with ``resume``, continue ``run_dir/weights/last.pt``), then export and evaluate."""
     run_dir = Path(run_dir)
@@ -219,7 +221,7 @@ def evaluate_onnx(onnx_path: Path, sequences: Sequence, run_dir: Path, config=No
     return table
 
 
-def load_training_sequences(cfg: ActionTrainConfig, log: Log = print) -> tuple[list, list]:
+def load_training_sequences(cfg: ActionTrainConfig, log: Log = LOG.info) -> tuple[list, list]:
     """The training and evaluation sequences of ``cfg``: read from ``data`` / ``eval_data`` folders
     (the layout of :func:`uadlib.worlds.pursuit.write_sequences`), else rendered from their seeds."""
     from uadlib.worlds.pursuit import sequences as ps  # the data generator: training may read the worlds
@@ -266,7 +268,7 @@ def train(
     name: str = "exp",
     exist_ok: bool = False,
     threads: int | None = None,
-    log: Log = print,
+    log: Log = LOG.info,
 ) -> ActionTrainResult:
     """The whole training run of ``uad-track-train``.
 
