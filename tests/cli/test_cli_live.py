@@ -158,9 +158,16 @@ def test_avoid_flies_a_side_by_side_stream_and_sends_setpoints(model, scene, str
     assert json.loads((run / "summary.json").read_text())["frames"] == 3
     assert "vehicle:" in (run / "config.yaml").read_text()
     _setpoint_checks(peer)
-    # the last setpoint the command sent on closing is a hover
-    last = peer.setpoints()[-1]
-    assert (last.vx, last.vy, last.vz, last.yaw_rate) == (0, 0, 0, 0)
+
+    # the last setpoint the command sent on closing is a hover (the peer's thread may still be reading it)
+    def hovering() -> bool:
+        last = peer.setpoints()[-1]
+        return (last.vx, last.vy, last.vz, last.yaw_rate) == (0, 0, 0, 0)
+
+    deadline = time.monotonic() + 3
+    while not hovering() and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert hovering(), [(m.vx, m.vy, m.vz, m.yaw_rate) for m in peer.setpoints()[-3:]]
 
 
 def test_track_follows_a_stream_and_sends_setpoints(model, stream, peer, tmp_path, capsys):
