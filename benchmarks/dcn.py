@@ -8,6 +8,11 @@ forward of the differentiable gather (embedding_bag im2col + GEMM, the inference
 fast path existed), "grid" the grid_sample strategy.
 
     python benchmarks/dcn.py [--quick] [--threads N] [--batches 1 8] [--clock wall|cpu] [--forward-only]
+    python benchmarks/dcn.py --v4 [--imgsz 320 640] [--rounds 15] [--out-dir DIR]
+
+``--v4``: the deployment side instead (benchmarks/dcn_v4.py): V4 exported with each deformable-conv
+ONNX form against yolov8n-p2, in onnxruntime and (where installed) OpenVINO, fp32, one thread, one
+interleaved run, with the deformable convs' share of V4's time and each form's parity.
 """
 
 from __future__ import annotations
@@ -87,7 +92,16 @@ def main() -> None:
         default="wall",
         help="wall: latency; cpu: process CPU time, robust on a shared machine with --threads 1",
     )
+    parser.add_argument("--v4", action="store_true", help="V4's export forms against yolov8n-p2 (benchmarks/dcn_v4.py)")
+    parser.add_argument("--imgsz", type=int, nargs="+", default=[320, 640], help="--v4: input sizes")
+    parser.add_argument("--rounds", type=int, default=15, help="--v4: interleaved rounds")
+    parser.add_argument("--out-dir", default=None, help="--v4: keep the exported files here")
     args = parser.parse_args()
+    if args.v4:
+        from dcn_v4 import report  # benchmarks/ is on sys.path when this file runs as a script
+
+        print("\n".join(report(args.imgsz, args.rounds, args.out_dir)), flush=True)
+        return
     clock = time.perf_counter if args.clock == "wall" else time.process_time
     if args.threads:
         torch.set_num_threads(args.threads)

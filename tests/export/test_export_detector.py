@@ -205,3 +205,22 @@ def test_the_checkpoints_dataset_record_travels_into_the_file_and_uad_val_uses_i
     out, err = capsys.readouterr()
     assert rc == 0, err
     assert "as one class" in out  # four labelled classes evaluated as the model's one, not refused
+
+
+def test_opset_choice_gridsampleconv(models):
+    assert choose_opset(models("v4"), None, "GridSampleConv") == (17, "GridSampleConv")
+    assert choose_opset(models("v4"), 16, "GridSampleConv") == (16, "GridSampleConv")
+    with pytest.raises(ExportError, match="too low"):
+        choose_opset(models("v4"), 15, "GridSampleConv")
+
+
+@pytest.mark.slow  # ~10 s: two V4 exports
+def test_gridsampleconv_export_matches_the_deformconv_export(models, exported):
+    report = exported("v4", deform_op="GridSampleConv")
+    ops = [n.op_type for n in onnx.load(str(report.path)).graph.node]
+    assert ops.count("GridSample") == 10 and "DeformConv" not in ops  # V4's ten deformable convs
+    assert report.metadata["deform_op"] == "GridSampleConv" and report.metadata["opset"] == 17
+    assert max(report.verification["relative_error"].values()) <= 1e-4
+    x = np.random.default_rng(3).random((1, 3, 64, 96), dtype=np.float32)
+    want = _run(exported("v4").path, x)  # the default DeformConv file
+    assert max(relative_errors(_run(report.path, x), want, models("v4").nc).values()) <= 1e-4

@@ -229,7 +229,7 @@ def export_detector(
         half: fp16 weights and activations (float32 input and output).
         batch: fixed batch size of the input.
         int8: static int8 (QDQ) quantization calibrated on ``calib_images`` images of ``calib``.
-        deform_op: "DeformConv" or "GridSample" for the deformable convs; default by the opset.
+        deform_op: "DeformConv", "GridSample" or "GridSampleConv" for the deformable convs; default by the opset.
         tolerance: bound of the relative error of fp32/fp16 (default ``verify.TOLERANCE``).
 
     Raises:

@@ -19,7 +19,8 @@ sigmoid by the caller; input channel c belongs to offset group c // (C_in / G).
 ONNX export (module attribute ``onnx_op``, switched for a whole model by :func:`onnx_export_op`):
 ``"GridSample"`` (default) traces the sampling strategy (GridSample, opset >= 16);
 ``"DeformConv"`` emits the standard ONNX ``DeformConv`` operator (opset >= 19) through a custom op
-whose ONNX symbolic is registered on first use (:func:`onnx_deform_conv2d`).  Both only act under
+whose ONNX symbolic is registered on first use (:func:`onnx_deform_conv2d`); ``"GridSampleConv"``
+traces one GridSample laid out as an expanded image and a strided Conv (opset >= 16, export only).  Both only act under
 ``torch.onnx.export``; eager results never depend on ``onnx_op``.
 
 Modules, each of one job (a module imports only those above it in this list):

@@ -11,7 +11,8 @@ from torch import Tensor, nn
 
 from uadlib.nn.dcn.flops import deform_conv2d_extra_flops
 from uadlib.nn.dcn.functional import _SAMPLINGS, deform_conv2d
-from uadlib.nn.dcn.geometry import IntPair, _out_hw, _pair
+from uadlib.nn.dcn.geometry import IntPair, _out_hw, _pair, _validate
+from uadlib.nn.dcn.grid_sample import _conv_grid_sample_expanded
 from uadlib.nn.dcn.onnx import ONNX_OPS, onnx_deform_conv2d
 
 
@@ -22,7 +23,7 @@ def deform_convs(model: nn.Module) -> list[_DeformConvNd]:
 
 @contextlib.contextmanager
 def onnx_export_op(model: nn.Module, op: str) -> Iterator[int]:
-    """Within the block, every deformable conv of ``model`` exports as ``op`` ("GridSample" or "DeformConv").
+    """Within the block, every deformable conv of ``model`` exports as ``op`` (a key of ``ONNX_OPS``).
 
     Yields the number of modules switched; restores their previous setting on exit.
     """
@@ -80,7 +81,7 @@ class _DeformConvNd(nn.Module):
         self.padding = _pair(padding, "padding", 0)
         self.dilation = _pair(dilation, "dilation", 1)
         self.sampling = sampling  # "grid_sample" for export; "auto" switches by itself under torch.onnx
-        self.onnx_op = "GridSample"  # or "DeformConv" (opset >= 19); see onnx_export_op
+        self.onnx_op = "GridSample"  # or "DeformConv" (opset >= 19), "GridSampleConv"; see onnx_export_op
         self.weight = nn.Parameter(torch.empty(out_chs, in_chs // groups, *self.kernel_size))
         self.bias = nn.Parameter(torch.empty(out_chs)) if bias else None
         self.reset_parameters()
@@ -124,6 +125,13 @@ class _DeformConvNd(nn.Module):
             bias = None if bias is None else bias.float()
         if self.onnx_op == "DeformConv":
             out = onnx_deform_conv2d(x, offset, weight, bias, self.stride, self.padding, self.dilation, mask)
+        elif self.onnx_op == "GridSampleConv":
+            groups, offset_groups, out_hw = _validate(
+                x, offset, weight, bias, mask, self.stride, self.padding, self.dilation
+            )
+            out = _conv_grid_sample_expanded(
+                x, offset, weight, bias, mask, self.stride, self.padding, self.dilation, groups, offset_groups, out_hw
+            )
         else:
             out = deform_conv2d(
                 x, offset, weight, bias, self.stride, self.padding, self.dilation, mask, sampling=self.sampling

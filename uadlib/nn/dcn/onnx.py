@@ -1,8 +1,9 @@
 """The standard ONNX ``DeformConv`` form: a custom op whose ONNX symbolic is registered on first use.
 
-The other export form, the GridSample (or Gather) graph, is the traced sampling strategy itself
-(:mod:`uadlib.nn.dcn.functional`); modules choose between the two by their ``onnx_op`` attribute
-(:mod:`uadlib.nn.dcn.modules`).
+The other export forms are traced graphs: ``GridSample``, the grid_sample sampling strategy itself
+(:mod:`uadlib.nn.dcn.functional`: GridSample, mask, MatMul), and ``GridSampleConv``, one GridSample
+laid out as an expanded image and a strided Conv (:func:`~uadlib.nn.dcn.grid_sample._conv_grid_sample_expanded`).
+Modules choose by their ``onnx_op`` attribute (:mod:`uadlib.nn.dcn.modules`).
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ from uadlib.nn.dcn.functional import deform_conv2d
 from uadlib.nn.dcn.geometry import IntPair, _pair, _validate
 
 # What a deformable conv becomes in an ONNX graph, and the opset each needs.
-ONNX_OPS = {"GridSample": 16, "DeformConv": 19}
+ONNX_OPS = {"GridSample": 16, "DeformConv": 19, "GridSampleConv": 16}
 
 
 @functools.cache
