@@ -1,20 +1,33 @@
-"""The frame budget of uad-avoid end to end at 640x480: rectify, SGBM, detect, Algorithms 2 and 1.
+"""The frame budget of uad-avoid end to end at 640x480, the pipeline before and after its speed levers.
 
-    python benchmarks/avoid.py [--threads 2] [--frames 20] [--imgsz 320 640] [--weights W.pt] [--json out.json]
+    python benchmarks/avoid.py [--threads 2] [--frames 20] [--rounds 2] [--rectify] [--weights W.pt] [--json out.json]
 
 Frames come from the avoidance simulator (uadlib.worlds.obstacles, 640x480, f = 700 px, B = 0.12 m,
-random courses of poles, trees, people, cars), seen through a stereo rig with a little lens distortion
-and a 0.5 degree toe-in, so rectification does real work as it does on a physical rig. Every frame
-runs through uadlib.avoid.pipeline.AvoidancePipeline, the code uad-avoid runs. The detector is
-UAD-YOLOv8 (V4) exported to ONNX (onnxruntime, ``--threads`` intra-op threads; OpenCV gets the same
-thread count) at each ``--imgsz``; yolov8n in onnxruntime and V4 in PyTorch eager run the same frames
-as the alternatives. Weights: ``--weights`` (a V4 checkpoint; default the shipped
-uad-yolov8-flight.pt when present, else random weights: the timing of a fixed-size network does not
-depend on its weights, only NMS sees more or fewer candidates).
+random courses of poles, trees, people, cars), the rig of ``uad-avoid --sim`` (ideal: rectification is
+skipped); ``--rectify`` adds a little lens distortion and a 0.5 degree toe-in so that both images are
+remapped, as on a physical rig. Every frame runs through uadlib.avoid.pipeline.AvoidancePipeline, the
+code uad-avoid runs, with UAD-YOLOv8 (V4) exported to ONNX at 240x320 (the main job's export) in
+onnxruntime. Weights: ``--weights`` (a V4 checkpoint; default the shipped uad-yolov8-flight.pt when
+present, else random weights: the timing of a fixed-size network does not depend on its weights, only
+NMS sees more or fewer candidates).
 
-Timing: one warm-up frame per variant, then the frames interleaved across variants (a change in
-machine load hits all alike); per stage the median over frames; frames per second = 1000 / the
-median total. Ratios are against the V4-in-onnxruntime pipeline at the first --imgsz.
+The pipelines, all on the same frames:
+
+- ``sequential``: SGBM then detection on one thread, as before (``overlap=False``); the baseline;
+- ``overlapped, detector N threads``: SGBM on a worker thread while the detector runs (the default),
+  onnxruntime on ``--threads`` intra-op threads as before;
+- ``overlapped, detector N/2 threads``: the same with onnxruntime on half of them (the default of
+  ``uad-avoid``'s ``detector.threads``), so that SGBM and the detector share the cores;
+- ``..., 64 disparities``: and SGBM's range cut to the 64 disparities that reach 1.34 m (the default
+  reaches 1 m with 96);
+- ``..., grey SGBM`` and ``..., grey, 64 disparities``: and SGBM matching the grey images.
+
+Each also runs sequentially once more to check that overlapping changes nothing: the commands must be
+equal. Timing: one warm-up frame per pipeline, then ``--rounds`` passes over the frames, each frame
+run by every pipeline in turn (a change in machine load hits all alike); per stage the median over
+frames, frames per second = 1000 / the median wall time of a frame. Ratios are the baseline's wall
+time over the pipeline's (above 1: faster). On a loaded machine the absolute figures are the load's;
+the ratios from one interleaved run are the comparison.
 """
 
 from __future__ import annotations
@@ -34,15 +47,16 @@ import numpy as np
 import torch
 
 from uadlib import build_model
-from uadlib.avoid.pipeline import STAGES, AvoidancePipeline
+from uadlib.avoid.pipeline import STAGES, AvoidancePipeline, default_sgbm
 from uadlib.core.resources import shipped_path
 from uadlib.export import export_detector
 from uadlib.models import load_model
-from uadlib.models.predictor import TorchDetector
 from uadlib.runtime import Detector
 from uadlib.sim.flight.calibration import rig_calibration
 from uadlib.stereo import StereoCalibration
 from uadlib.worlds.obstacles import Pose, StereoRig, random_obstacles, render_stereo
+
+BASELINE = "sequential (before)"
 
 
 def raw_rig(rig: StereoRig) -> StereoCalibration:
@@ -76,57 +90,96 @@ def v4_model(weights: str | None):
     return model, "random weights"
 
 
+def pipelines(onnx: Path, calib: StereoCalibration, threads: int) -> dict[str, AvoidancePipeline]:
+    """The baseline and the levers, each with its own detector session."""
+    base = default_sgbm(calib)
+    narrow = dataclasses.replace(base, num_disparities=64)
+    grey = dataclasses.replace(default_sgbm(calib, channels=1), grey=True)
+    grey_narrow = dataclasses.replace(grey, num_disparities=64)
+
+    def make(sgbm, overlap=True, detector_threads=threads):
+        return AvoidancePipeline(Detector(onnx, threads=detector_threads), calib, sgbm=sgbm, overlap=overlap)
+
+    one = max(threads // 2, 1)  # the detector's share of the cores when SGBM runs beside it
+    return {
+        BASELINE: make(base, overlap=False),
+        f"overlapped, detector {threads} threads": make(base),
+        f"overlapped, detector {one} thread(s)": make(base, detector_threads=one),
+        f"overlapped, detector {one}, 64 disparities": make(narrow, detector_threads=one),
+        f"overlapped, detector {one}, grey SGBM": make(grey, detector_threads=one),
+        f"overlapped, detector {one}, grey, 64 disparities": make(grey_narrow, detector_threads=one),
+    }
+
+
+def measure(variants: dict[str, AvoidancePipeline], pairs, rounds: int) -> tuple[dict, dict]:
+    """Interleaved timings per pipeline; per pipeline and frame, whether its command equals its own
+    sequential run's (overlapping changes nothing) and whether its action equals the baseline's."""
+    times: dict[str, list] = {k: [] for k in variants}
+    same: dict[str, list[tuple[bool, bool]]] = {k: [] for k in variants}
+    for pipeline in variants.values():
+        pipeline(*pairs[0])
+    for r in range(rounds):
+        for left, right in pairs:
+            for name, pipeline in variants.items():
+                out = pipeline(left, right)
+                times[name].append((out.timings, out.total_ms))
+                if r == 0:
+                    pipeline.overlap, overlap = False, pipeline.overlap
+                    sequential = pipeline(left, right).command
+                    pipeline.overlap = overlap
+                    baseline = same[BASELINE][-1][2] if name != BASELINE else out.command.action
+                    # repr: a NaN distance is equal to itself there, unlike in ==
+                    same[name].append((repr(sequential) == repr(out.command), out.command.action == baseline, baseline))
+    return times, same
+
+
+def table(times: dict, same: dict) -> dict:
+    header = " | ".join(f"{s} ms" for s in STAGES)
+    print(f"| pipeline | {header} | frame ms | frames/s | speed-up | = sequential | action = baseline's |")
+    print("|" + "---|" * (len(STAGES) + 6))
+    base = statistics.median(w for _, w in times[BASELINE])
+    rows = {}
+    for name, ts in times.items():
+        med = {s: statistics.median(t[s] for t, _ in ts) for s in STAGES}
+        wall = statistics.median(w for _, w in ts)
+        n = len(same[name])
+        equal = f"{sum(e for e, _, _ in same[name])}/{n}"
+        action = f"{sum(a for _, a, _ in same[name])}/{n}"
+        rows[name] = {**med, "frame": wall, "fps": 1e3 / wall, "speedup": base / wall}
+        rows[name] |= {"equal_to_sequential": equal, "action_as_baseline": action}
+        cells = " | ".join(f"{med[s]:.1f}" for s in STAGES)
+        print(f"| {name} | {cells} | {wall:.1f} | {1e3 / wall:.1f} | {base / wall:.2f}x | {equal} | {action} |")
+    return rows
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--frames", type=int, default=20)
-    ap.add_argument("--imgsz", type=int, nargs="+", default=[320, 640])
+    ap.add_argument("--rounds", type=int, default=2, help="passes over the frames")
+    ap.add_argument("--rectify", action="store_true", help="a distorted, toed-in rig: both images are remapped")
     ap.add_argument("--weights", default=None, help="a UAD-YOLOv8 (V4) checkpoint")
     ap.add_argument("--json", default=None)
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     cv2.setNumThreads(args.threads)
     rig = StereoRig()
-    calib = raw_rig(rig)
+    calib = raw_rig(rig) if args.rectify else rig_calibration(rig)
     pairs = frames(rig, args.frames)
     v4, source = v4_model(args.weights)
-    torch.manual_seed(0)
-    v8n = build_model("yolov8n.yaml", nc=4).eval()
-    v8n.names = list(v4.names)
-    variants: dict[str, AvoidancePipeline] = {}
     with tempfile.TemporaryDirectory() as tmp, warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        for size in args.imgsz:
-            onnx = export_detector(v4, Path(tmp) / f"v4-{size}.onnx", imgsz=size)
-            variants[f"UAD-YOLOv8 ORT {size}"] = AvoidancePipeline(Detector(onnx, threads=args.threads), calib)
-            onnx = export_detector(v8n, Path(tmp) / f"v8n-{size}.onnx", imgsz=size)
-            variants[f"yolov8n ORT {size}"] = AvoidancePipeline(Detector(onnx, threads=args.threads), calib)
-        variants[f"UAD-YOLOv8 torch eager {args.imgsz[0]}"] = AvoidancePipeline(
-            TorchDetector(v4, imgsz=args.imgsz[0], threads=args.threads), calib
-        )
-        times: dict[str, list[dict[str, float]]] = {k: [] for k in variants}
-        with torch.inference_mode():
-            for pipeline in variants.values():
-                pipeline(*pairs[0])
-            for left, right in pairs:
-                for name, pipeline in variants.items():
-                    times[name].append(pipeline(left, right).timings)
+        onnx = export_detector(v4, Path(tmp) / "v4-240x320.onnx", imgsz=(240, 320))
+        variants = pipelines(onnx, calib, args.threads)
+        times, same = measure(variants, pairs, args.rounds)
+    for pipeline in variants.values():
+        pipeline.close()
     print(
-        f"uad-avoid frame budget, 640x480 stereo, {args.frames} frames, {args.threads} threads, "
-        f"{platform.processor() or platform.machine()}, {os.cpu_count()} CPUs; V4 {source}"
+        f"uad-avoid frame, 640x480 stereo ({'remapped' if args.rectify else 'ideal'} rig), {args.frames} frames x "
+        f"{args.rounds} rounds, {args.threads} threads, {platform.processor() or platform.machine()}, "
+        f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f}; V4 {source}, onnxruntime 240x320"
     )
-    header = "| pipeline | " + " | ".join(f"{s} ms" for s in STAGES) + " | total ms | frames/s | ratio |"
-    print(header)
-    print("|" + "---|" * (len(STAGES) + 4))
-    base = None
-    rows = {}
-    for name, ts in times.items():
-        med = {s: statistics.median(t[s] for t in ts) for s in STAGES}
-        total = statistics.median(sum(t.values()) for t in ts)
-        base = base or total
-        rows[name] = {**med, "total": total, "fps": 1e3 / total, "ratio": total / base}
-        cells = " | ".join(f"{med[s]:.1f}" for s in STAGES)
-        print(f"| {name} | {cells} | {total:.1f} | {1e3 / total:.1f} | {total / base:.2f}x |")
+    rows = table(times, same)
     if args.json:
         Path(args.json).write_text(json.dumps(rows, indent=2))
 

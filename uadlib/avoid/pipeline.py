@@ -4,12 +4,20 @@ The pipeline is what ``uad-avoid`` runs on every frame, from files or in the sim
 so both report the same stage timings. The detector is any callable that takes a BGR uint8 image and
 returns its detections (``uadlib.runtime.Detector`` for an exported model); it runs on the rectified
 left image, so its boxes and the depth map share one pixel grid.
+
+Depth and detection need only the rectified pair, not each other, so by default SGBM runs on a worker
+thread while the detector runs on the calling one: OpenCV's matcher and onnxruntime both release the
+GIL, and on a two-core computer the two stages share the cores instead of taking turns. Both stages
+compute exactly what they compute one after the other, so the command is the same either way.
 """
 
 from __future__ import annotations
 
+import os
+import threading
 import time
 from collections.abc import Callable, Sequence
+from concurrent.futures import Future, ThreadPoolExecutor, wait
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -32,7 +40,9 @@ class FrameOutcome:
         detections: the detector's output on ``left``.
         left: the rectified left image (what was detected on and what overlays are drawn on).
         depth: (H, W) metres, NaN where SGBM found no match.
-        timings: milliseconds per stage, keys ``STAGES``.
+        timings: milliseconds per stage, keys ``STAGES`` (each stage's own duration; with depth and
+            detection overlapped, the two durations overlap in time).
+        wall_ms: milliseconds from the pair's arrival to the command; None: the sum of ``timings``.
     """
 
     command: Command
@@ -40,10 +50,12 @@ class FrameOutcome:
     left: np.ndarray
     depth: np.ndarray
     timings: dict[str, float] = field(default_factory=dict)
+    wall_ms: float | None = None
 
     @property
     def total_ms(self) -> float:
-        return float(sum(self.timings.values()))
+        """The frame's time: ``wall_ms`` when measured, otherwise the stages one after the other."""
+        return float(self.wall_ms if self.wall_ms is not None else sum(self.timings.values()))
 
 
 def default_sgbm(calibration: StereoCalibration, nearest_m: float = 1.0, channels: int = 3) -> SGBMConfig:
@@ -67,6 +79,14 @@ def default_sgbm(calibration: StereoCalibration, nearest_m: float = 1.0, channel
     )
 
 
+def detector_threads() -> int:
+    """Intra-op threads for a detector that runs beside SGBM: half the cores this process may use, at
+    least one. On two cores, onnxruntime's second thread would spin for work while SGBM needs the core
+    (measured slower than running the stages one after the other, docs/avoid.md)."""
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    return max(cores // 2, 1)
+
+
 def stereo_depth(left: np.ndarray, right: np.ndarray, calibration: StereoCalibration, sgbm: SGBMConfig) -> np.ndarray:
     """Depth (H, W) metres of a rectified pair, NaN where SGBM found no match: the pipeline's depth stage."""
     disparity = compute_disparity(left, right, sgbm)
@@ -86,7 +106,7 @@ def _is_ideal(calibration: StereoCalibration) -> bool:
 
 
 class AvoidancePipeline:
-    """Rectify -> SGBM depth -> detect -> Algorithms 2 and 1, with per-stage timings.
+    """Rectify -> SGBM depth and detection (side by side by default) -> Algorithms 2 and 1, with per-stage timings.
 
     Args:
         detector: callable ``image (H, W, 3) uint8 BGR -> list of detections`` (objects with ``xyxy``
@@ -94,6 +114,8 @@ class AvoidancePipeline:
         calibration: the stereo rig; its rectified left camera (``P1``) is the planner's camera.
         config: the planner's thresholds and sizes.
         sgbm: SGBM settings (default: :func:`default_sgbm`, range down to 1 m).
+        overlap: run SGBM on a worker thread while the detector runs (default); False runs the stages one
+            after the other on the calling thread. The outcome is the same; only the wall time differs.
     """
 
     def __init__(
@@ -102,12 +124,16 @@ class AvoidancePipeline:
         calibration: StereoCalibration,
         config: AvoidanceConfig | None = None,
         sgbm: SGBMConfig | None = None,
+        overlap: bool = True,
     ):
         self.detector = detector
         self.calibration = calibration
         self.planner = AvoidancePlanner(calibration, config or AvoidanceConfig())
         self.sgbm = sgbm or default_sgbm(calibration)
+        self.overlap = overlap
         self._maps = None if _is_ideal(calibration) else rectification_maps(calibration)
+        self._worker: ThreadPoolExecutor | None = None
+        self._lock = threading.Lock()
 
     def __call__(self, left: np.ndarray, right: np.ndarray) -> FrameOutcome:
         w, h = self.calibration.image_size
@@ -117,17 +143,56 @@ class AvoidancePipeline:
                     f"{name} image is {image.shape[1]}x{image.shape[0]} but the calibration is for {w}x{h} images"
                 )
         timings: dict[str, float] = {}
-        t = time.perf_counter()
+        start = time.perf_counter()
         if self._maps is not None:
             left, right = rectify_pair(left, right, self._maps)
-        timings["rectify"], t = _lap(t)
-        depth = stereo_depth(left, right, self.calibration, self.sgbm)
-        timings["sgbm"], t = _lap(t)
-        detections = self.detector(left)
-        timings["detect"], t = _lap(t)
+        timings["rectify"], t = _lap(start)
+        if self.overlap:
+            depth, detections = self._overlapped(left, right, timings)
+            t = time.perf_counter()
+        else:
+            depth = stereo_depth(left, right, self.calibration, self.sgbm)
+            timings["sgbm"], t = _lap(t)
+            detections = self.detector(left)
+            timings["detect"], t = _lap(t)
         command = self.planner.step(detections, depth)
-        timings["plan"], _ = _lap(t)
-        return FrameOutcome(command, detections, left, depth, timings)
+        timings["plan"], end = _lap(t)
+        wall = (end - start) * 1e3 if self.overlap else None
+        return FrameOutcome(command, detections, left, depth, timings, wall)
+
+    def _overlapped(
+        self, left: np.ndarray, right: np.ndarray, timings: dict[str, float]
+    ) -> tuple[np.ndarray, Sequence]:
+        """Depth on the worker thread, detections on this one; each stage timed in its own thread."""
+        future = self._submit(left, right)
+        t = time.perf_counter()
+        try:
+            detections = self.detector(left)
+        finally:
+            timings["detect"], _ = _lap(t)
+            # However the detector ends, the worker's frame is finished before the next one starts;
+            # a detector's error is the one raised, not the depth's.
+            wait([future])
+        depth, timings["sgbm"] = future.result()
+        return depth, detections
+
+    def _submit(self, left: np.ndarray, right: np.ndarray) -> Future:
+        with self._lock:  # one worker per pipeline, made on the first frame
+            if self._worker is None:
+                self._worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="uad-sgbm")
+        return self._worker.submit(self._timed_depth, left, right)
+
+    def _timed_depth(self, left: np.ndarray, right: np.ndarray) -> tuple[np.ndarray, float]:
+        t = time.perf_counter()
+        depth = stereo_depth(left, right, self.calibration, self.sgbm)
+        return depth, (time.perf_counter() - t) * 1e3
+
+    def close(self) -> None:
+        """Stop the worker thread (a later frame starts a new one)."""
+        with self._lock:
+            worker, self._worker = self._worker, None
+        if worker is not None:
+            worker.shutdown(wait=True)
 
 
 def _lap(start: float) -> tuple[float, float]:

@@ -47,6 +47,7 @@ class AvoidRecorder:
         self.draw, self.video, self.fps = draw, video, fps
         self.actions: Counter[str] = Counter()
         self.stage_ms = dict.fromkeys(STAGES, 0.0)
+        self.frame_ms = 0.0  # wall time per frame: less than the stages' sum when depth and detection overlap
         self.frames = 0
         self.skipped: list[str] = []
         self._jsonl = (self.save_dir / "commands.jsonl").open("w", encoding="utf-8")
@@ -65,6 +66,7 @@ class AvoidRecorder:
         self.actions[outcome.command.action] += 1
         for k in STAGES:
             self.stage_ms[k] += outcome.timings.get(k, 0.0)
+        self.frame_ms += outcome.total_ms
         if self.draw:
             self._frames.write(name, draw_decision(outcome.left, outcome.detections, outcome.command))
         return record
@@ -78,12 +80,13 @@ class AvoidRecorder:
         n = max(self.frames, 1)
         mean = {k: round(v / n, 2) for k, v in self.stage_ms.items()}
         total = sum(mean.values())
+        frame = self.frame_ms / n
         return {
             "frames": self.frames,
             "skipped": list(self.skipped),
             "actions": dict(self.actions),
-            "mean_ms": {**mean, "total": round(total, 2)},
-            "pipeline_fps": round(1e3 / total, 2) if total > 0 else None,
+            "mean_ms": {**mean, "total": round(total, 2), "frame": round(frame, 2)},
+            "pipeline_fps": round(1e3 / frame, 2) if frame > 0 else None,
             **extra,
         }
 

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from uadlib.avoid.pipeline import AvoidancePipeline
+from uadlib.avoid.pipeline import AvoidancePipeline, detector_threads
 from uadlib.avoid.settings import AvoidSettings
 
 
@@ -31,9 +31,11 @@ class StereoRun:
     closed: bool = False
 
     def close(self) -> None:
-        """Close a live input (once: the run and its caller may both close it)."""
+        """Close a live input and the pipeline's worker thread (once: the run and its caller may both close it)."""
         if self.live and not self.closed:
             self.pairs.close()  # type: ignore[attr-defined]
+        if not self.closed:
+            self.pipeline.close()
         self.closed = True
 
 
@@ -44,12 +46,14 @@ def _required(value: str | None, key: str) -> str:
 
 
 def make_detector(settings: AvoidSettings):
-    """The :class:`uadlib.runtime.Detector` of the settings' ``detector`` section."""
+    """The :class:`uadlib.runtime.Detector` of the settings' ``detector`` section; ``threads`` None takes
+    :func:`uadlib.avoid.pipeline.detector_threads` (half the cores: SGBM runs beside the detector)."""
     from uadlib.runtime import Detector
 
     d = settings.detector
     model = _required(d.model, "detector.model")
-    return Detector(model, conf=d.conf, iou=d.iou, threads=d.threads, backend=d.backend, precision=d.precision)
+    threads = d.threads if d.threads is not None else detector_threads()
+    return Detector(model, conf=d.conf, iou=d.iou, threads=threads, backend=d.backend, precision=d.precision)
 
 
 def is_live(settings: AvoidSettings) -> bool:

@@ -54,8 +54,9 @@ class CameraSettings:
 
 @dataclass(frozen=True)
 class DetectorSettings:
-    """The exported detector: ``model`` path, thresholds, intra-op ``threads`` (None: default), and the
-    ``backend`` and ``precision`` :class:`uadlib.runtime.Detector` runs it with (docs/backends.md)."""
+    """The exported detector: ``model`` path, thresholds, intra-op ``threads`` (None: half the cores, as SGBM
+    runs beside the detector on the others), and the ``backend`` and ``precision``
+    :class:`uadlib.runtime.Detector` runs it with (docs/backends.md)."""
 
     model: str | None = None
     conf: float = 0.25
@@ -79,7 +80,8 @@ class DetectorSettings:
 class SGBMSettings:
     """:class:`SGBMConfig` keys with the pipeline's defaults (:func:`uadlib.avoid.pipeline.default_sgbm`).
 
-    ``num_disparities`` None takes the range that reaches ``nearest_m`` metres with the calibration.
+    ``num_disparities`` None takes the range that reaches ``nearest_m`` metres with the calibration;
+    ``grey: true`` matches the grey images (cheaper; set ``p1: 8``, ``p2: 32``, the one-channel penalties).
     """
 
     nearest_m: float = 1.0
@@ -95,6 +97,7 @@ class SGBMSettings:
     speckle_range: int = 2
     mode: str = "sgbm_3way"
     min_texture: float = 0.5
+    grey: bool = False
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.nearest_m) and self.nearest_m > 0):

@@ -44,6 +44,9 @@ class SGBMConfig:
             grey levels per pixel) below this, as StereoBM's texture threshold does and SGBM does not: on an
             untextured surface (a clear sky) SGBM's matches are arbitrary, many of them near. 0 keeps
             every match.
+        grey: match the grey images instead of the colour channels: the matching cost is computed on one
+            channel instead of three (penalties P1, P2 as given, or 8·b², 32·b²), which makes SGBM
+            cheaper and its depth slightly different.
     """
 
     min_disparity: int = 0
@@ -58,6 +61,7 @@ class SGBMConfig:
     speckle_range: int = 2
     mode: str = "sgbm_3way"
     min_texture: float = 0.0
+    grey: bool = False
 
     def __post_init__(self) -> None:
         if self.num_disparities <= 0 or self.num_disparities % 16:
@@ -110,6 +114,8 @@ def compute_disparity(left: np.ndarray, right: np.ndarray, config: SGBMConfig | 
         raise ValueError(f"left {left.shape} and right {right.shape} images must have the same shape")
     if left.dtype != np.uint8:
         raise ValueError(f"SGBM needs uint8 images, got {left.dtype}")
+    if config.grey and left.ndim == 3:
+        left, right = _grey(left), _grey(right)
     channels = 1 if left.ndim == 2 else left.shape[2]
     raw = config.create(channels).compute(left, right)
     disp = raw.astype(np.float32) / 16.0
@@ -117,6 +123,11 @@ def compute_disparity(left: np.ndarray, right: np.ndarray, config: SGBMConfig | 
     if config.min_texture > 0:
         disp[block_texture(left, config.block_size) < config.min_texture] = np.nan
     return disp
+
+
+def _grey(image: np.ndarray) -> np.ndarray:
+    codes = {3: cv2.COLOR_BGR2GRAY, 4: cv2.COLOR_BGRA2GRAY}
+    return cv2.cvtColor(image, codes[image.shape[2]]) if image.shape[2] in codes else image[..., 0]
 
 
 def block_texture(image: np.ndarray, block_size: int) -> np.ndarray:
