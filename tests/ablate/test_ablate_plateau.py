@@ -105,6 +105,7 @@ def test_changing_the_plateau_is_a_changed_configuration(flat, tmp_path):
     assert status["state"] == "failed" and "another configuration" in status["error"] and "plateau" in status["error"]
 
 
+@pytest.mark.slow  # a two-seed training (about 4 s)
 def test_without_a_plateau_the_seed_runs_its_epochs(tiny_data, tmp_path):
     spec = micro_recipe(tiny_data, ARMS[:1])
     spec["train"]["epochs"] = 2

@@ -152,3 +152,22 @@ def test_training_with_plots_on_without_matplotlib_ends_cleanly(no_matplotlib, c
     assert (run / "metrics.json").is_file()  # the final validation of best.pt ran
     assert not list(run.glob("*.png"))
     assert _warnings(caplog) == [plotting.MISSING_MESSAGE]
+
+
+def test_the_simulations_and_the_action_trainer_plot_through_the_same_helper(no_matplotlib, caplog, tmp_path):
+    """The flight, mission and road figures and Fig. 10's rewards: no file and the one warning without
+    matplotlib, as the training side's plots (each used to import pyplot itself)."""
+    from uadlib.engine.action.run import plot_rewards
+    from uadlib.sim.flight.plots import plot_flight
+    from uadlib.sim.mission.plots import plot_missions
+    from uadlib.sim.road.plots import plot_road_comparison, plot_road_trajectories
+
+    caplog.set_level(logging.WARNING)
+    unused = object()  # each returns before it reads its results
+    assert plot_flight([unused], tmp_path / "f.png") is None  # type: ignore[list-item]
+    assert plot_missions({}, unused, str(tmp_path / "m.png")) is None  # type: ignore[arg-type]
+    assert plot_road_comparison({}, tmp_path / "r.png") is None
+    assert plot_road_trajectories({}, tmp_path / "t.png") is None
+    assert plot_rewards([0.5, -0.5], tmp_path / "reward.png") is None
+    assert list(tmp_path.iterdir()) == []
+    assert _warnings(caplog) == [plotting.MISSING_MESSAGE]

@@ -33,7 +33,9 @@ def _run(path, x):
     return sess.run(None, {sess.get_inputs()[0].name: x})[0]
 
 
-@pytest.mark.parametrize("name", ALL)
+@pytest.mark.parametrize(
+    "name", [pytest.param(n, marks=pytest.mark.slow) if n in ("v5", "dyhead") else n for n in ALL]
+)  # v5 and the small DyHead (1-2 s each) under -m slow; detect, obb and v4 hold the default run
 def test_export_rectangular_standard_ops_metadata_and_parity(name, models, exported, rect):
     report = exported(name)
     model = models(name)

@@ -117,7 +117,7 @@ def _simulate(seed, dist_frac, plant_mass=5.7, steps=6000, dt=1e-3):
     return np.array(sig), np.array(vdot), smc.ultimate_bound(D), x, ref.state
 
 
-@pytest.mark.parametrize("seed", range(6))
+@pytest.mark.parametrize("seed", [0, 1, *(pytest.param(s, marks=pytest.mark.slow) for s in range(2, 6))])
 def test_lyapunov_derivative_nonpositive_outside_the_boundary_layer(seed):
     sig, vdot, bound, x, x_r = _simulate(seed, dist_frac=0.6, steps=8000)
     outside = np.abs(sig) > bound

@@ -48,7 +48,11 @@ def test_block_contract(name):
             assert torch.isfinite(p.grad).all(), f"{name}: non-finite gradient in {pname}"
 
 
-@pytest.mark.parametrize("name", NAMES)
+# the two DyHead towers take 3-4 s each to trace: -m slow (test_export_detector.py exports a small one by default)
+SLOW_ONNX = {"DyOBB", "DyDetect"}
+
+
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n in SLOW_ONNX else n for n in NAMES])
 def test_block_onnx_round_trip(name, tmp_path):
     onnxruntime = pytest.importorskip("onnxruntime")
     from uadlib.export.onnx import export_onnx

@@ -37,8 +37,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     for label, cfg in runs.items():
         logs[label] = run_mission(cfg)
         print(f"{label:24s} {mission_summary(logs[label], cfg)}")
-    plot_missions(logs, runs["radar + vision"], args.out)
-    print(f"wrote {args.out}")
+    if plot_missions(logs, runs["radar + vision"], args.out) is not None:  # None without matplotlib (warned)
+        print(f"wrote {args.out}")
     return 0
 
 

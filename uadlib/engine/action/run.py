@@ -26,6 +26,7 @@ import torch
 
 from uadlib.core.files import RunFolder, RunLock, atomic_write, check_output_folder
 from uadlib.core.log import get_logger
+from uadlib.core.plotting import new_figure
 from uadlib.engine.action.checkpoint import checkpoint_dict, net_from_checkpoint, read_action_checkpoint, restore_state
 from uadlib.engine.action.config import ActionTrainConfig, load_config, make_config
 from uadlib.engine.action.data import FramePool
@@ -69,16 +70,12 @@ def write_rewards(run_dir: Path, state: TrainState) -> Path:
 def plot_rewards(rewards: Sequence[float], out: Path, window: int | None = None) -> Path | None:
     """Fig. 10: the reward of every episode and its running mean over ``window`` episodes (default: a
     20th of the run, at least 50); None without matplotlib."""
-    try:  # lazy: matplotlib is optional (extra [plots])
-        from matplotlib.backends.backend_agg import FigureCanvasAgg
-        from matplotlib.figure import Figure
-    except ImportError:
-        return None
     r = np.asarray(rewards, dtype=float)
     if not len(r):
         return None
-    fig = Figure(figsize=(6.0, 3.6))
-    FigureCanvasAgg(fig)
+    fig = new_figure((6.0, 3.6))  # None without matplotlib (optional, extra [plots]): one warning
+    if fig is None:
+        return None
     ax = fig.add_subplot()
     ep = np.arange(1, len(r) + 1)
     ax.plot(ep, r, ".", markersize=1.5, alpha=0.25, label="episode reward (Eq. 1)")

@@ -1,12 +1,15 @@
-"""Top view of an avoidance flight (matplotlib, imported only when a figure is drawn)."""
+"""Top view of an avoidance flight (matplotlib through :mod:`uadlib.core.plotting`: optional, loaded when a
+figure is drawn)."""
 
 from __future__ import annotations
 
 import os
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 
+from uadlib.core.plotting import have_matplotlib, new_figure
 from uadlib.sim.flight.loop import FlightResult
 
 # One colour per command of Algorithm 1 (colour-blind-safe, Okabe-Ito).
@@ -14,15 +17,6 @@ ACTION_COLOURS = {"continue": "#0072B2", "slow": "#E69F00", "avoid": "#009E73", 
 # Bands under the flown path where the executor was committed to a manoeuvre.
 _MODE_BANDS = {"leg": "#009E73", "escape": "#D55E00"}
 _KIND_COLOURS = {"pole": "0.35", "tree": "#4a8c3a", "person": "#a0522d", "car": "#5060c0", "wall": "0.55"}
-
-
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
 
 
 def _draw_footprints(ax, result: FlightResult) -> None:
@@ -43,17 +37,21 @@ def _draw_footprints(ax, result: FlightResult) -> None:
         ax.add_patch(Polygon(corners, closed=True, color=colour, alpha=0.8, label=label))
 
 
-def plot_flight(results: FlightResult | Sequence[FlightResult], path: str | os.PathLike, title: str = "") -> None:
+def plot_flight(
+    results: FlightResult | Sequence[FlightResult], path: str | os.PathLike, title: str = ""
+) -> Path | None:
     """Top view (x right, z forward): obstacle footprints, the preset path, the flown path coloured by the
     command of each step, markers where an avoid leg or a hover-and-rotate began, start, goal and any
-    collision. Several results of the same course are drawn over each other."""
-    from matplotlib.collections import LineCollection
-    from matplotlib.lines import Line2D
-
+    collision. Several results of the same course are drawn over each other. Returns the file, or None
+    (one warning, no file) without matplotlib."""
     runs = [results] if isinstance(results, FlightResult) else list(results)
     if not runs:
         raise ValueError("plot_flight: needs at least one flight")
-    plt = _pyplot()
+    if not have_matplotlib():  # optional (extra [plots]): one warning, no file
+        return None
+    from matplotlib.collections import LineCollection
+    from matplotlib.lines import Line2D
+
     course = runs[0].course
     p = course.path
     xs = [r.states[:, 0] for r in runs]
@@ -66,7 +64,10 @@ def plot_flight(results: FlightResult | Sequence[FlightResult], path: str | os.P
     z_hi = max(p.goal[1], max(float(z.max()) for z in zs)) + 2.0
     z_lo = min(p.start[1], min(float(z.min()) for z in zs)) - 2.0
     width = 2.5 + 7.0 * (x_hi - x_lo) / (z_hi - z_lo)  # the axes keep metres square; the legend sits beside
-    fig, ax = plt.subplots(figsize=(min(max(width, 3.0), 10.0) + 2.2, 8.0))
+    fig = new_figure((min(max(width, 3.0), 10.0) + 2.2, 8.0))
+    if fig is None:
+        return None
+    ax = fig.subplots()
     _draw_footprints(ax, runs[0])
     ax.plot([p.start[0], p.goal[0]], [p.start[1], p.goal[1]], "k--", lw=1.0, label="preset path")
     for r in runs:
@@ -112,4 +113,4 @@ def plot_flight(results: FlightResult | Sequence[FlightResult], path: str | os.P
         ax.set_title(title, fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
+    return Path(path)

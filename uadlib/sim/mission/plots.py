@@ -7,19 +7,20 @@ from pathlib import Path
 
 import numpy as np
 
+from uadlib.core.plotting import new_figure
 from uadlib.sim.mission.loop import MissionConfig, MissionLog
 
 
-def plot_missions(logs: dict[str, MissionLog], cfg: MissionConfig, path: str) -> None:
-    """Side view (north vs altitude) and altitude over time of several runs, saved as a PNG."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+def plot_missions(logs: dict[str, MissionLog], cfg: MissionConfig, path: str) -> Path | None:
+    """Side view (north vs altitude) and altitude over time of several runs, saved as a PNG; the file, or
+    None (one warning, no file) without matplotlib."""
+    fig = new_figure((12, 4.4))
+    if fig is None:
+        return None
     from matplotlib.patches import Rectangle
 
     b = cfg.building
-    fig, (ax, ax_t) = plt.subplots(1, 2, figsize=(12, 4.4), gridspec_kw={"width_ratios": [3, 2]})
+    ax, ax_t = fig.subplots(1, 2, gridspec_kw={"width_ratios": [3, 2]})
     ax.add_patch(Rectangle((b.lo[1], b.lo[2]), b.hi[1] - b.lo[1], b.hi[2] - b.lo[2], color="0.8", label="building"))
     first = next(iter(logs.values()))
     if "radar" in first.detectors:
@@ -58,4 +59,4 @@ def plot_missions(logs: dict[str, MissionLog], cfg: MissionConfig, path: str) ->
     fig.tight_layout()
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=100)
-    plt.close(fig)
+    return Path(path)

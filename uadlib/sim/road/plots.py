@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import os
 from collections.abc import Mapping
+from pathlib import Path
 
 import numpy as np
 
+from uadlib.core.plotting import new_figure
 from uadlib.sim.road.loop import RoadSimResult
 
 _PANELS = (
@@ -17,20 +19,13 @@ _PANELS = (
 )
 
 
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def plot_road_comparison(results: Mapping[str, RoadSimResult], path: str | os.PathLike, title: str = "") -> None:
+def plot_road_comparison(results: Mapping[str, RoadSimResult], path: str | os.PathLike, title: str = "") -> Path | None:
     """Paper 002's comparison (its Figs. 8-9): speed, lateral acceleration, front-wheel angle and yaw rate
     over time, one line per perception input."""
-    plt = _pyplot()
-    fig, axes = plt.subplots(4, 1, figsize=(8, 9), sharex=True)
+    fig = new_figure((8, 9))
+    if fig is None:  # no matplotlib: one warning, no file
+        return None
+    axes = fig.subplots(4, 1, sharex=True)
     for label, res in results.items():
         series = res.series()
         for ax, (key, name) in zip(axes, _PANELS):
@@ -44,15 +39,19 @@ def plot_road_comparison(results: Mapping[str, RoadSimResult], path: str | os.Pa
         fig.suptitle(title)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
+    return Path(path)
 
 
-def plot_road_trajectories(results: Mapping[str, RoadSimResult], path: str | os.PathLike, title: str = "") -> None:
+def plot_road_trajectories(
+    results: Mapping[str, RoadSimResult], path: str | os.PathLike, title: str = ""
+) -> Path | None:
     """Top view: lanes, the host's paths and the obstacle cars' tracks, with markers every 4 s."""
-    plt = _pyplot()
+    fig = new_figure((11, 3.2))
+    if fig is None:  # no matplotlib: one warning, no file
+        return None
     first = next(iter(results.values()))
     road = first.scenario.road
-    fig, ax = plt.subplots(figsize=(11, 3.2))
+    ax = fig.subplots()
     x_max = max(float(r.states[:, 0].max()) for r in results.values()) + 10
     y_lo, y_hi = road.bounds
     for y in np.arange(y_lo, y_hi + 1e-9, road.lane_width):
@@ -78,4 +77,4 @@ def plot_road_trajectories(results: Mapping[str, RoadSimResult], path: str | os.
         ax.set_title(title)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
+    return Path(path)
