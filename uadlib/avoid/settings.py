@@ -21,7 +21,7 @@ import os
 from dataclasses import dataclass, field
 
 from uadlib.avoid.config import AvoidanceConfig
-from uadlib.core.settings import SettingsError, dump_settings, read_settings
+from uadlib.core.settings import SettingsError, dump_settings, read_settings, replace_section
 from uadlib.runtime.backends import BACKENDS, PRECISIONS
 from uadlib.stereo.calibration import StereoCalibration
 from uadlib.stereo.disparity import SGBMConfig
@@ -181,18 +181,6 @@ class AvoidSettings:
 def load_avoid_settings(path: str | os.PathLike | None) -> AvoidSettings:
     """The settings in ``path`` (None: the defaults); :class:`SettingsError` names a bad key's file and line."""
     return AvoidSettings() if path is None else read_settings(AvoidSettings, path)
-
-
-def replace_section(settings, section: str, **values):
-    """``settings`` with the given keys of one section replaced (None values are left as they are)."""
-    given = {k: v for k, v in values.items() if v is not None}
-    if not given:
-        return settings
-    try:
-        part = dataclasses.replace(getattr(settings, section), **given)
-    except ValueError as e:
-        raise SettingsError(f"command line: {str(e).splitlines()[0]}") from None
-    return dataclasses.replace(settings, **{section: part})
 
 
 __all__ = [

@@ -85,7 +85,8 @@ def build_parser() -> argparse.ArgumentParser:
 def _settings(args, ap: argparse.ArgumentParser | None = None):
     """The settings file (or the defaults) with the command line's values on top; a ``--kind`` that names
     no obstacle kind of the settings is a command-line error (``ap``)."""
-    from uadlib.avoid.settings import load_avoid_settings, replace_section
+    from uadlib.avoid.settings import load_avoid_settings
+    from uadlib.core.settings import replace_section
 
     settings = load_avoid_settings(args.config)
     known = settings.planner.kinds.names

@@ -91,7 +91,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _settings(args):
     """The settings file (or the defaults) with the command line's values on top."""
-    from uadlib.avoid.settings import replace_section
+    from uadlib.core.settings import replace_section
     from uadlib.track.settings import load_track_settings
 
     s = load_track_settings(args.config)

@@ -183,3 +183,16 @@ def to_plain(obj: Any) -> Any:
 def dump_settings(obj: Any) -> str:
     """``obj`` as YAML in field order; :func:`read_settings` reads it back to an equal object."""
     return yaml.safe_dump(to_plain(obj), sort_keys=False, default_flow_style=False)
+
+
+def replace_section(settings, section: str, **values):
+    """``settings`` (a frozen dataclass of sections) with the given keys of one section replaced: how a command
+    line's flags override a settings file (None values, the flags not given, are left as they are)."""
+    given = {k: v for k, v in values.items() if v is not None}
+    if not given:
+        return settings
+    try:
+        part = dataclasses.replace(getattr(settings, section), **given)
+    except ValueError as e:
+        raise SettingsError(f"command line: {str(e).splitlines()[0]}") from None
+    return dataclasses.replace(settings, **{section: part})
