@@ -2,7 +2,7 @@
 
     uad-avoid LEFT RIGHT --model X.onnx --calib C.yaml     two images, two videos or two folders
     uad-avoid SRC [SRC2] --model X.onnx --calib C.yaml     a live side-by-side stream, or two live sources
-    uad-avoid --sim --model X.onnx [--seed 0]              a closed-loop flight through a simulated course
+    uad-avoid --sim --model X.onnx [--seed 0] [--suite hard]  a closed-loop flight through a simulated course
     uad-avoid --config avoid.yaml [--print-config]         every setting of the run from one file
 
 Each frame is rectified, ranged by SGBM, detected by the exported model (onnxruntime, no torch),
@@ -59,6 +59,12 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--sim", action="store_true", help="fly a simulated course in closed loop instead of reading files")
     ap.add_argument("--truth", action="store_true", help="--sim: ground-truth detections instead of --model")
     ap.add_argument("--seed", type=non_negative_int, default=0, help="--sim: course seed (default 0)")
+    ap.add_argument(
+        "--suite",
+        choices=("standard", "hard"),
+        default="standard",
+        help="--sim: the course suite (hard: where perception decides; docs/flight.md)",
+    )
     ap.add_argument("--save-frames", action="store_true", help="--sim: also write the rendered pairs and calib.yaml")
     ap.add_argument("--max-steps", type=positive_int, default=None, help="--sim: end the flight after this many frames")
     ap.add_argument("--max-frames", type=positive_int, default=None, help="stop after this many frames")
@@ -122,6 +128,7 @@ def _fly(args, settings, save_dir: Path, detector) -> dict:
         None if args.truth else settings.detector.model,
         save_dir,
         args.seed,
+        suite=args.suite,
         detector=detector,
         config=settings.planner,
         max_steps=args.max_steps,

@@ -316,9 +316,10 @@ class FlightResult:
         return flight_metrics(self.states, self.course.path, self.clearance, self.actions, self.outcome, self.dt_s)
 
     def summary(self) -> dict[str, Any]:
-        """JSON-ready: the course seed, the perception, the metrics."""
+        """JSON-ready: the course seed and family, the perception, the metrics."""
         m = self.metrics()
-        return {"seed": self.course.seed, "perception": self.perception, "has_wall": self.course.has_wall, **m}
+        course = {"seed": self.course.seed, "family": self.course.family, "has_wall": self.course.has_wall}
+        return {**course, "perception": self.perception, **m}
 
 
 def flight_metrics(

@@ -84,6 +84,7 @@ def fly_course(
     save_dir: str | Path,
     seed: int = 0,
     *,
+    suite: str = "standard",
     detector: ImageDetector | None = None,
     config: AvoidanceConfig | None = None,
     max_steps: int | None = None,
@@ -92,7 +93,8 @@ def fly_course(
     save_frames: bool = False,
     on_frame: Callable[[dict[str, Any]], None] | None = None,
 ) -> FlightReport:
-    """Fly course ``seed`` with the exported detector ``model`` and write the run folder ``save_dir``.
+    """Fly course ``seed`` of ``suite`` (``"standard"``, or ``"hard"``: :func:`make_course`) with the exported
+    detector ``model`` and write the run folder ``save_dir``.
 
     ``model`` None flies the ground-truth boxes instead. ``detector`` (a ``uadlib.runtime.Detector`` or any
     callable image -> detections) replaces loading ``model`` (which then only names it in the report);
@@ -101,6 +103,7 @@ def fly_course(
     ``on_frame`` receives each frame's JSON record as it is written.
     """
     save_dir = Path(save_dir)
+    course = make_course(seed, suite=suite)  # a bad suite is one line before anything loads
     truth: _TruthBoxes | None = None
     flown: ImageDetector
     if detector is not None:
@@ -141,7 +144,7 @@ def fly_course(
 
     start = time.perf_counter()
     try:
-        result = simulate_flight(make_course(seed), config=flight, on_step=on_step, decide=decide)
+        result = simulate_flight(course, config=flight, on_step=on_step, decide=decide)
     finally:
         seconds = round(time.perf_counter() - start, 2)
     metrics = result.summary()
