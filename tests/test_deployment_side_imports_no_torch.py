@@ -4,6 +4,7 @@
 them, are in test_import_rules.py.)
 """
 
+import json
 import subprocess
 import sys
 
@@ -41,16 +42,43 @@ DEPLOYMENT = [
 ]
 
 
-@pytest.mark.parametrize("module", DEPLOYMENT)
-def test_imports_without_torch(module):
-    code = (
-        "import sys\n"
-        "sys.modules['torch'] = None  # any 'import torch' now raises ImportError\n"
-        f"import {module}\n"
-        "assert 'torch' not in [m for m, v in sys.modules.items() if v is not None]\n"
+# One interpreter imports every module in turn with torch blocked (an ``import torch`` anywhere raises), so a
+# module that reaches torch fails with its own import chain, whatever was imported before it; one process
+# instead of one per module keeps the check under a second.
+PROBE = """
+import importlib, json, sys, traceback
+sys.modules['torch'] = None  # any 'import torch' now raises ImportError
+results = {}
+for name in sys.argv[1:]:
+    try:
+        importlib.import_module(name)
+        loaded = [m for m, v in sys.modules.items() if v is not None and m.split('.')[0] == 'torch']
+        results[name] = 'ok' if not loaded else f'torch modules loaded: {loaded}'
+    except BaseException:
+        results[name] = traceback.format_exc()
+print(json.dumps(results))
+"""
+
+
+@pytest.fixture(scope="module")
+def imported() -> dict[str, str]:
+    proc = subprocess.run(
+        [sys.executable, "-c", PROBE, *DEPLOYMENT], capture_output=True, text=True, timeout=300, check=False
     )
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+@pytest.mark.parametrize("module", DEPLOYMENT)
+def test_imports_without_torch(module, imported):
+    assert imported[module] == "ok", imported[module]
+
+
+def test_the_probe_fails_a_module_that_imports_torch():
+    """The check can fail: a module importing torch is reported with its traceback."""
+    proc = subprocess.run([sys.executable, "-c", PROBE, "uadlib.engine"], capture_output=True, text=True, timeout=300)
+    result = json.loads(proc.stdout.strip().splitlines()[-1])["uadlib.engine"]
+    assert "ImportError" in result or "ModuleNotFoundError" in result, result
 
 
 def test_mapping_imports_neither_torch_nor_scipy():
