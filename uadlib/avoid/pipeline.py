@@ -106,7 +106,8 @@ def _is_ideal(calibration: StereoCalibration) -> bool:
 
 
 class AvoidancePipeline:
-    """Rectify -> SGBM depth and detection (side by side by default) -> Algorithms 2 and 1, with per-stage timings.
+    """Rectify -> SGBM depth and detection (side by side with ``overlap``) -> Algorithms 2 and 1, with per-stage
+    timings.
 
     Args:
         detector: callable ``image (H, W, 3) uint8 BGR -> list of detections`` (objects with ``xyxy``
@@ -114,8 +115,10 @@ class AvoidancePipeline:
         calibration: the stereo rig; its rectified left camera (``P1``) is the planner's camera.
         config: the planner's thresholds and sizes.
         sgbm: SGBM settings (default: :func:`default_sgbm`, range down to 1 m).
-        overlap: run SGBM on a worker thread while the detector runs (default); False runs the stages one
-            after the other on the calling thread. The outcome is the same; only the wall time differs.
+        overlap: run SGBM on a worker thread while the detector runs; False (the default) runs the stages
+            one after the other on the calling thread. The outcome is the same; only the wall time differs:
+            on a quiet 2-core machine overlapping was no faster (0.94-0.97x; faster, 1.15x, only while
+            other jobs loaded the machine: docs/avoid.md), so it is an option, not the default.
     """
 
     def __init__(
@@ -124,7 +127,7 @@ class AvoidancePipeline:
         calibration: StereoCalibration,
         config: AvoidanceConfig | None = None,
         sgbm: SGBMConfig | None = None,
-        overlap: bool = True,
+        overlap: bool = False,
     ):
         self.detector = detector
         self.calibration = calibration

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from uadlib.avoid.pipeline import AvoidancePipeline, detector_threads
+from uadlib.avoid.pipeline import AvoidancePipeline
 from uadlib.avoid.settings import AvoidSettings
 
 
@@ -46,14 +46,13 @@ def _required(value: str | None, key: str) -> str:
 
 
 def make_detector(settings: AvoidSettings):
-    """The :class:`uadlib.runtime.Detector` of the settings' ``detector`` section; ``threads`` None takes
-    :func:`uadlib.avoid.pipeline.detector_threads` (half the cores: SGBM runs beside the detector)."""
+    """The :class:`uadlib.runtime.Detector` of the settings' ``detector`` section (``threads`` None: the
+    runtime's default, every core, as the stages run one after the other)."""
     from uadlib.runtime import Detector
 
     d = settings.detector
     model = _required(d.model, "detector.model")
-    threads = d.threads if d.threads is not None else detector_threads()
-    return Detector(model, conf=d.conf, iou=d.iou, threads=threads, backend=d.backend, precision=d.precision)
+    return Detector(model, conf=d.conf, iou=d.iou, threads=d.threads, backend=d.backend, precision=d.precision)
 
 
 def is_live(settings: AvoidSettings) -> bool:

@@ -54,8 +54,8 @@ class CameraSettings:
 
 @dataclass(frozen=True)
 class DetectorSettings:
-    """The exported detector: ``model`` path, thresholds, intra-op ``threads`` (None: half the cores, as SGBM
-    runs beside the detector on the others), and the ``backend`` and ``precision``
+    """The exported detector: ``model`` path, thresholds, intra-op ``threads`` (None: the runtime's default,
+    every core), and the ``backend`` and ``precision``
     :class:`uadlib.runtime.Detector` runs it with (docs/backends.md)."""
 
     model: str | None = None

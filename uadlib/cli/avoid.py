@@ -295,8 +295,7 @@ def format_summary(summary: dict) -> str:
         f"{summary['frames']} frames ({len(summary['skipped'])} skipped); commands: {actions}",
         "per frame: "
         + ", ".join(f"{k} {ms[k]:.1f} ms" for k in ("rectify", "sgbm", "detect", "plan"))
-        + f" (sum {ms['total']:.1f} ms); a frame {ms.get('frame', ms['total']):.1f} ms with depth and detection"
-        f" overlapped ({summary['pipeline_fps'] or 0:.1f} frames/s)",
+        + f" = {ms.get('frame', ms['total']):.1f} ms ({summary['pipeline_fps'] or 0:.1f} frames/s)",
     ]
     for line in summary.get("report", []):
         lines.append(line)

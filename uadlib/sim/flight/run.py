@@ -22,7 +22,7 @@ import cv2
 import numpy as np
 
 from uadlib.avoid.config import AvoidanceConfig
-from uadlib.avoid.pipeline import AvoidancePipeline, FrameOutcome, detector_threads
+from uadlib.avoid.pipeline import AvoidancePipeline, FrameOutcome
 from uadlib.avoid.record import AvoidRecorder
 from uadlib.core.files import write_json
 from uadlib.runtime.results import Detection
@@ -76,7 +76,7 @@ class _TruthBoxes:
 def _load_detector(model: str | Path) -> Any:
     from uadlib.runtime import Detector  # onnxruntime loads only when a model flies
 
-    return Detector(model, threads=detector_threads())  # SGBM runs beside it on the other cores
+    return Detector(model)
 
 
 def fly_course(
