@@ -151,3 +151,28 @@ def test_the_guard_passes_the_exit_status_through():
         return status
 
     assert main(0) == 0 and main(3) == 3
+
+
+def test_ctrl_c_inside_a_writer_whose_cleanup_fails_stays_an_interrupt(tmp_path):
+    """torch.save interrupted mid-write fails again in its zip writer's cleanup (a RuntimeError whose
+    context is the KeyboardInterrupt): the write ends as the interrupt, and the previous file is intact."""
+    from uadlib.core.files import atomic_write
+
+    path = tmp_path / "last.pt"
+    path.write_bytes(b"previous")
+
+    def interrupted_writer(fh):
+        try:
+            fh.write(b"half")
+            raise KeyboardInterrupt
+        finally:
+            raise RuntimeError("[enforce fail at inline_container.cc:672] . unexpected pos 73088 vs 72984")
+
+    with pytest.raises(KeyboardInterrupt):
+        with atomic_write(path) as f:
+            interrupted_writer(f)
+    assert path.read_bytes() == b"previous"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["last.pt"]
+    with pytest.raises(RuntimeError, match="unexpected pos"):  # without an interrupt, the error stays itself
+        with atomic_write(path) as f:
+            raise RuntimeError("unexpected pos")

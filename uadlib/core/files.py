@@ -79,7 +79,23 @@ def atomic_write(
         cause = e if isinstance(e, OSError) else e.__context__
         if isinstance(cause, OSError) and cause.errno and cause.filename is None:
             raise OSError(cause.errno, cause.strerror, str(path)) from e
+        # Ctrl-C inside torch.save: its zip writer's cleanup then fails too ("unexpected pos") and hides
+        # the interrupt; the write was the user's stop, so it ends as one (the previous file is intact)
+        if not isinstance(e, KeyboardInterrupt) and _interrupted(e):
+            raise KeyboardInterrupt from None
         raise
+
+
+def _interrupted(error: BaseException) -> bool:
+    """Whether a KeyboardInterrupt is among the exceptions ``error`` was raised while handling."""
+    seen: set[int] = set()
+    cause: BaseException | None = error
+    while cause is not None and id(cause) not in seen:
+        if isinstance(cause, KeyboardInterrupt):
+            return True
+        seen.add(id(cause))
+        cause = cause.__context__
+    return False
 
 
 def _finite(obj: Any) -> Any:
