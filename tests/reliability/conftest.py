@@ -7,6 +7,7 @@ import importlib.util
 from pathlib import Path
 
 import pytest
+import yaml
 
 _spec = importlib.util.spec_from_file_location("_engine_conftest", Path(__file__).parents[1] / "engine" / "conftest.py")
 assert _spec is not None and _spec.loader is not None
@@ -44,3 +45,30 @@ def exit_status(main, argv: list[str]) -> int:
         return main(argv)
     except SystemExit as e:
         return int(e.code or 0)
+
+
+@pytest.fixture(scope="module")
+def tiny_yaml(tmp_path_factory) -> Path:
+    """The tiny YOLOv8 config of the engine tests, as a model YAML file."""
+    path = tmp_path_factory.mktemp("models") / "tiny-v8.yaml"
+    path.write_text(yaml.safe_dump(tiny_model_config()))
+    return path
+
+
+def train_args(project: Path, model: Path, data: Path, *extra: str) -> list[str]:
+    """uad-train's overrides for a one-epoch run of ``model`` on ``data`` at 64 px into ``project``."""
+    return [
+        f"model={model}",
+        f"data={data}",
+        "imgsz=64",
+        "epochs=1",
+        "batch=2",
+        "nbs=2",
+        "workers=0",
+        f"project={project}",
+        "progress=false",
+        "plots=false",
+        "warmup_epochs=0.05",
+        "close_mosaic=0",
+        *extra,
+    ]

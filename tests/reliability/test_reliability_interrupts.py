@@ -28,8 +28,6 @@ import yaml
 from uadlib.engine.action.checkpoint import read_action_checkpoint
 from uadlib.models.checkpoint import read_checkpoint
 
-from .conftest import tiny_model_config
-
 pytestmark = pytest.mark.slow  # each starts a Python with torch, trains or runs a model, and waits for it
 
 TINY_SCALE = {"scales": {"t": [0.33, 0.0625, 1024]}, "scale": "t"}
@@ -93,13 +91,6 @@ def has_file(path: Path) -> Callable[[], bool]:
 
 
 # -- training ----------------------------------------------------------------------------------------------------
-
-
-@pytest.fixture(scope="module")
-def tiny_yaml(tmp_path_factory) -> Path:
-    path = tmp_path_factory.mktemp("models") / "tiny-v8.yaml"
-    path.write_text(yaml.safe_dump(tiny_model_config()))
-    return path
 
 
 def test_uad_train(tmp_path, tiny_yaml, uad_1cls):

@@ -25,14 +25,7 @@ from uadlib.engine import loop as loop_module
 from uadlib.engine.data_setup import thread_count
 from uadlib.engine.guard import NonFiniteGuard, StepSnapshot
 
-from .conftest import tiny_model_config, truncate
-
-
-@pytest.fixture(scope="module")
-def tiny_yaml(tmp_path_factory) -> Path:
-    path = tmp_path_factory.mktemp("models") / "tiny-v8.yaml"
-    path.write_text(yaml.safe_dump(tiny_model_config()))
-    return path
+from .conftest import tiny_model_config, train_args, truncate
 
 
 @pytest.fixture(scope="module")
@@ -43,21 +36,7 @@ def tiny_v5_yaml(tmp_path_factory) -> Path:
 
 
 def args(tmp_path, model, data, *extra: str) -> list[str]:
-    return [
-        f"model={model}",
-        f"data={data}",
-        "imgsz=64",
-        "epochs=1",
-        "batch=2",
-        "nbs=2",
-        "workers=0",
-        f"project={tmp_path / 'runs'}",
-        "progress=false",
-        "plots=false",
-        "warmup_epochs=0.05",
-        "close_mosaic=0",
-        *extra,
-    ]
+    return train_args(tmp_path / "runs", model, data, *extra)
 
 
 def rows(path: Path) -> list[dict]:

@@ -25,7 +25,7 @@ from uadlib.engine import trainer as trainer_module
 from uadlib.engine.action import run as action_run
 from uadlib.models.checkpoint import read_checkpoint
 
-from .conftest import tiny_model_config
+from .conftest import train_args as tiny_train_args
 from .faults import file_in_way, fill, full_disk, immutable_dir, temp_files, tmpfs
 
 
@@ -49,30 +49,8 @@ def one_line(capsys, prog: str) -> str:
 # -- uad-train ---------------------------------------------------------------------------------------------------
 
 
-@pytest.fixture(scope="module")
-def tiny_yaml(tmp_path_factory) -> Path:
-    path = tmp_path_factory.mktemp("models") / "tiny-v8.yaml"
-    path.write_text(yaml.safe_dump(tiny_model_config()))
-    return path
-
-
 def train_args(project: Path, model: Path, data: Path, *extra: str) -> list[str]:
-    return [
-        f"model={model}",
-        f"data={data}",
-        "imgsz=64",
-        "epochs=1",
-        "batch=2",
-        "nbs=2",
-        "workers=0",
-        f"project={project}",
-        "progress=false",
-        "plots=false",
-        "val=false",
-        "warmup_epochs=0.05",
-        "close_mosaic=0",
-        *extra,
-    ]
+    return tiny_train_args(project, model, data, "val=false", *extra)
 
 
 def no_data_loaded(monkeypatch) -> None:
