@@ -16,7 +16,6 @@ import contextlib
 import json
 import statistics
 import tempfile
-import time
 import warnings
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -34,7 +33,6 @@ from uadlib.runtime.backends import load_backend, openvino_installed
 from uadlib.runtime.backends.cpu import cpu_info
 
 FORMS = ("DeformConv", "GridSample", "GridSampleConv", "GridSample-per-tap", "Gather")
-PAUSE_S = 0.05
 WEIGHTS = str(Path(__file__).resolve().parents[1] / "weights" / "uad-yolov8-flight.pt")
 
 
@@ -150,16 +148,10 @@ def build_runs(files: dict, backends: list[str]) -> dict[tuple[str, int, str], C
 
 
 def time_interleaved(runs: dict, rounds: int) -> dict:
-    for fn in runs.values():
-        fn()
-    times: dict = {k: [] for k in runs}
-    for _ in range(rounds):
-        for key, fn in runs.items():
-            time.sleep(PAUSE_S)
-            t0 = time.perf_counter()
-            fn()
-            times[key].append((time.perf_counter() - t0) * 1e3)
-    return {k: statistics.median(v) for k, v in times.items()}
+    """The median ms of each run, timed round by round in turn (benchmarks/runtime.py's interleaving)."""
+    from runtime import time_interleaved as interleaved  # benchmarks/ is on sys.path when a script runs
+
+    return {k: statistics.median(v) for k, v in interleaved(runs, rounds).items()}
 
 
 def ort_share(path: Path, op: str = "DeformConv", calls: int = 5) -> float:
