@@ -137,6 +137,8 @@ def test_the_guard_turns_interrupts_and_write_failures_into_one_line(capsys):
     assert capsys.readouterr().err == "uad-x: interrupted; continue with --resume runs/x\n"
     assert failing(OutputPathError("--project runs is a file, not a folder")) == 2
     assert capsys.readouterr().err == "uad-x: error: --project runs is a file, not a folder\n"
+    assert failing(RunDirLocked("runs/x is in use by another run (pid 7)")) == 2
+    assert capsys.readouterr().err == "uad-x: error: runs/x is in use by another run (pid 7)\n"
     assert failing(OSError(errno.ENOSPC, "No space left on device", "runs/x/best.onnx")) == 2
     assert capsys.readouterr().err == "uad-x: error: runs/x/best.onnx: No space left on device\n"
     with pytest.raises(OSError):  # an OSError that names no file is a bug to show, not a user's mistake

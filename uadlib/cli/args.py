@@ -175,12 +175,14 @@ def guarded(prog: str, interrupted: str = "") -> Callable[[Callable[P, int]], Ca
       checks made before any work) or a write that fails on the way (disk full, read-only, no
       permission): one line naming the file and the reason, exit status 2. The atomic writers have left
       the previous file in place.
+    - A run folder another run holds (:class:`uadlib.core.files.RunDirLocked`, from ``RunFolder``): one
+      line naming the folder and the owner's pid, exit status 2.
     """
 
     def wrap(main: Callable[P, int]) -> Callable[P, int]:
         @functools.wraps(main)
         def run(*args: P.args, **kwargs: P.kwargs) -> int:
-            from uadlib.core.files import OutputPathError
+            from uadlib.core.files import OutputPathError, RunDirLocked
 
             try:
                 return main(*args, **kwargs)
@@ -188,7 +190,7 @@ def guarded(prog: str, interrupted: str = "") -> Callable[[Callable[P, int]], Ca
                 hint = str(e) or interrupted  # a command may raise its own, naming its run folder
                 print(f"{prog}: interrupted" + (f"; {hint}" if hint else ""), file=sys.stderr)
                 return 130
-            except OutputPathError as e:
+            except (OutputPathError, RunDirLocked) as e:
                 print(f"{prog}: error: {e}", file=sys.stderr)
                 return 2
             except OSError as e:

@@ -270,7 +270,7 @@ def main(argv: list[str] | None = None) -> int:
         print(dump_settings(settings), end="")
         return 0
     _check(args, settings, ap)
-    from uadlib.core.files import RunDirLocked, check_output_folder, check_run_name
+    from uadlib.core.files import check_output_folder, check_run_name
     from uadlib.runtime import RuntimeInputError
     from uadlib.stereo import CalibrationFileError
     from uadlib.vehicle import MavlinkUnavailable
@@ -281,9 +281,6 @@ def main(argv: list[str] | None = None) -> int:
         return _run(args, settings)
     except (RuntimeInputError, CalibrationFileError, FileNotFoundError, MavlinkUnavailable) as e:
         print(f"{PROG}: {one_line(e)}", file=sys.stderr)
-        return 2
-    except RunDirLocked as e:
-        print(f"{PROG}: error: {e}", file=sys.stderr)
         return 2
 
 

@@ -125,7 +125,7 @@ def build_detector(args):
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     apply_verbosity(args)
-    from uadlib.core.files import RunDirLocked, check_output_folder, check_run_name
+    from uadlib.core.files import check_output_folder, check_run_name
     from uadlib.runtime import RuntimeInputError
 
     check_run_name(args.name)
@@ -136,9 +136,6 @@ def main(argv: list[str] | None = None) -> int:
         return _run(args, live)
     except RuntimeInputError as e:
         print(f"{PROG}: {e}", file=sys.stderr)
-        return 2
-    except RunDirLocked as e:
-        print(f"{PROG}: error: {e}", file=sys.stderr)
         return 2
     finally:
         if live is not None:

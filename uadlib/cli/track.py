@@ -168,7 +168,7 @@ def main(argv: list[str] | None = None) -> int:
         print(dump_settings(settings), end="")
         return 0
     _check(settings, ap)
-    from uadlib.core.files import RunDirLocked, check_output_folder, check_run_name
+    from uadlib.core.files import check_output_folder, check_run_name
     from uadlib.runtime import RuntimeInputError
     from uadlib.vehicle import MavlinkUnavailable
 
@@ -181,9 +181,6 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     except (RuntimeInputError, FileNotFoundError, MavlinkUnavailable) as e:
         print(f"{PROG}: {one_line(e)}", file=sys.stderr)
-        return 2
-    except RunDirLocked as e:
-        print(f"{PROG}: error: {e}", file=sys.stderr)
         return 2
     source = settings.input.video
     return finish_frames_run(PROG, run.summary, format_summary(run.summary), run.save_dir, run.created, source)
