@@ -17,7 +17,7 @@ The pipelines, all on the same frames:
 - ``overlapped, detector N threads``: SGBM on a worker thread while the detector runs (``overlap=True``),
   onnxruntime on ``--threads`` intra-op threads as before;
 - ``overlapped, detector N/2 threads``: the same with onnxruntime on half of them
-  (:func:`uadlib.avoid.pipeline.detector_threads`), so that SGBM and the detector share the cores;
+  (``--threads`` // 2), so that SGBM and the detector share the cores;
 - ``..., 64 disparities``: and SGBM's range cut to the 64 disparities that reach 1.34 m (the default
   reaches 1 m with 96);
 - ``..., grey SGBM`` and ``..., grey, 64 disparities``: and SGBM matching the grey images.

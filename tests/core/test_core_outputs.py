@@ -93,6 +93,15 @@ def test_a_failed_run_removes_the_folder_it_created_and_keeps_a_reused_one(tmp_p
     assert (tmp_path / "kept" / "old.txt").read_text() == "user's work"
 
 
+def test_a_run_that_began_its_work_keeps_its_folder_when_it_fails(tmp_path):
+    with pytest.raises(ValueError):
+        with RunFolder(tmp_path, "exp") as run:
+            run.keep()  # e.g. training started: its checkpoints are worth keeping
+            (run.path / "last.pt").write_text("epoch 1")
+            raise ValueError("diverged")
+    assert (tmp_path / "exp" / "last.pt").read_text() == "epoch 1" and not run.lock.held
+
+
 def test_an_interrupted_run_keeps_its_folder_and_discard_removes_it(tmp_path):
     with pytest.raises(KeyboardInterrupt):
         with RunFolder(tmp_path, "exp") as run:

@@ -13,7 +13,6 @@ compute exactly what they compute one after the other, so the command is the sam
 
 from __future__ import annotations
 
-import os
 import threading
 import time
 from collections.abc import Callable, Sequence
@@ -77,14 +76,6 @@ def default_sgbm(calibration: StereoCalibration, nearest_m: float = 1.0, channel
         p2=32 * channels,
         min_texture=0.5,
     )
-
-
-def detector_threads() -> int:
-    """Intra-op threads for a detector that runs beside SGBM: half the cores this process may use, at
-    least one. On two cores, onnxruntime's second thread would spin for work while SGBM needs the core
-    (measured slower than running the stages one after the other, docs/avoid.md)."""
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
-    return max(cores // 2, 1)
 
 
 def stereo_depth(left: np.ndarray, right: np.ndarray, calibration: StereoCalibration, sgbm: SGBMConfig) -> np.ndarray:

@@ -293,7 +293,7 @@ def train(
     # checked and locked before any work; removed again when the run fails before it trained (no sequence ...)
     with RunFolder(project, name, exist_ok) as folder:
         sequences, evals = load_training_sequences(cfg, log)
-        folder.created = False  # training starts: what it writes is kept, whatever happens from here
+        folder.keep()  # training starts: what it writes is kept, whatever happens from here
         return train_actions(cfg, sequences, folder.path, evals if cfg.export else (), log=log)
 
 
