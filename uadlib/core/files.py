@@ -267,7 +267,8 @@ class RunFolder:
     (:func:`check_run_name`), creates the folder (reused with ``exist_ok``) and takes its
     :class:`RunLock`, so two runs never write one folder (:class:`RunDirLocked` names the owner). As a
     context manager it releases the lock on exit; when the body fails (anything but an interrupt, whose
-    records stay), a folder this run created is removed again, so a failed run leaves nothing behind :meth:`keep` marks the point from which what the run writes stays.
+    records stay), a folder this run created is removed again, so a failed run leaves nothing behind;
+    :meth:`keep` marks the point from which what the run writes stays.
     """
 
     def __init__(self, project: str | os.PathLike, name: str, exist_ok: bool = False, what: str = "--project"):
