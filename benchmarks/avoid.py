@@ -1,10 +1,13 @@
 """The frame budget of uad-avoid end to end at 640x480, the pipeline before and after its speed levers.
 
-    python benchmarks/avoid.py [--threads 2] [--frames 20] [--rounds 2] [--rectify] [--weights W.pt] [--json out.json]
+    python benchmarks/avoid.py [--threads 2] [--course 2 | --random] [--frames N] [--rounds 2] [--rectify]
+                               [--weights W.pt] [--json out.json]
 
-Frames come from the avoidance simulator (uadlib.worlds.obstacles, 640x480, f = 700 px, B = 0.12 m,
-random courses of poles, trees, people, cars), the rig of ``uad-avoid --sim`` (ideal: rectification is
-skipped); ``--rectify`` adds a little lens distortion and a 0.5 degree toe-in so that both images are
+Frames come from the avoidance simulator (uadlib.worlds.obstacles, 640x480, f = 700 px, B = 0.12 m), the
+rig of ``uad-avoid --sim`` (ideal: rectification is skipped): by default the pairs of a flight of course
+``--course`` (2, the main job's), flown with the true boxes and the exact depth, in order; ``--random``
+takes random scenes of poles, trees, people and cars 2-14 m ahead instead, where most frames need a
+manoeuvre. ``--rectify`` adds a little lens distortion and a 0.5 degree toe-in so that both images are
 remapped, as on a physical rig. Every frame runs through uadlib.avoid.pipeline.AvoidancePipeline, the
 code uad-avoid runs, with UAD-YOLOv8 (V4) exported to ONNX at 240x320 (the main job's export) in
 onnxruntime. Weights: ``--weights`` (a V4 checkpoint; default the shipped uad-yolov8-flight.pt when
@@ -20,11 +23,15 @@ The pipelines, all on the same frames:
   (``--threads`` // 2), so that SGBM and the detector share the cores;
 - ``..., 64 disparities``: and SGBM's range cut to the 64 disparities that reach 1.34 m (the default
   reaches 1 m with 96);
-- ``..., grey SGBM`` and ``..., grey, 64 disparities``: and SGBM matching the grey images.
+- ``..., grey SGBM`` and ``..., grey, 64 disparities``: and SGBM matching the grey images;
+- ``depth in regions``: detection first, then SGBM only where the planner reads depth
+  (``depth="regions"``: the centre region and the boxes' samples; the whole frame for "avoid" and
+  "hover_rotate"), stages in turn; and the same with 64 disparities, and grey with 64 disparities.
 
-Each also runs sequentially once more to check that overlapping changes nothing: the commands must be
-equal. Timing: one warm-up frame per pipeline, then ``--rounds`` passes over the frames, each frame
-run by every pipeline in turn (a change in machine load hits all alike); per stage the median over
+Each frame also runs through the same settings' pipeline on the whole frame, stages in turn, to check
+that overlapping and depth in regions change nothing: the column "= whole frame in turn" counts the
+equal commands. Timing: one warm-up frame per pipeline, then ``--rounds`` passes over the frames, each
+frame run by every pipeline in turn (a change in machine load hits all alike); per stage the median over
 frames, frames per second = 1000 / the median wall time of a frame. Ratios are the baseline's wall
 time over the pipeline's (above 1: faster). On a loaded machine the absolute figures are the load's;
 the ratios from one interleaved run are the comparison.
@@ -53,6 +60,9 @@ from uadlib.export import export_detector
 from uadlib.models import load_model
 from uadlib.runtime import Detector
 from uadlib.sim.flight.calibration import rig_calibration
+from uadlib.sim.flight.course import make_course
+from uadlib.sim.flight.loop import FlightConfig, drone_planner_config, simulate_flight
+from uadlib.sim.flight.perception import FlightPerception
 from uadlib.stereo import StereoCalibration
 from uadlib.worlds.obstacles import Pose, StereoRig, random_obstacles, render_stereo
 
@@ -68,6 +78,22 @@ def raw_rig(rig: StereoRig) -> StereoCalibration:
     R = np.array([[np.cos(angle), 0, -np.sin(angle)], [0, 1, 0], [np.sin(angle), 0, np.cos(angle)]])
     R2 = R.T  # rotating the right camera back makes the pair parallel again
     return dataclasses.replace(ideal, D1=D, D2=D, R=R, R2=R2)
+
+
+def flight_frames(seed: int, n: int) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The stereo pairs of a ``uad-avoid --sim`` flight of course ``seed`` (640x480), flown with the true
+    boxes and the exact depth: the frames the pipeline sees in flight, in order (``n`` > 0: the first n)."""
+    course = make_course(seed)
+    config = FlightConfig(render_images=True, seed=seed, max_steps=n or None)
+    pairs: list[tuple[np.ndarray, np.ndarray]] = []
+    simulate_flight(
+        course,
+        FlightPerception(),
+        config,
+        drone_planner_config(config.limits),
+        on_step=lambda step, frame, *rest: pairs.append((frame.left, frame.right)),
+    )
+    return pairs
 
 
 def frames(rig: StereoRig, n: int) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -97,8 +123,9 @@ def pipelines(onnx: Path, calib: StereoCalibration, threads: int) -> dict[str, A
     grey = dataclasses.replace(default_sgbm(calib, channels=1), grey=True)
     grey_narrow = dataclasses.replace(grey, num_disparities=64)
 
-    def make(sgbm, overlap=True, detector_threads=threads):
-        return AvoidancePipeline(Detector(onnx, threads=detector_threads), calib, sgbm=sgbm, overlap=overlap)
+    def make(sgbm, overlap=True, detector_threads=threads, depth="full"):
+        detector = Detector(onnx, threads=detector_threads)
+        return AvoidancePipeline(detector, calib, sgbm=sgbm, overlap=overlap, depth=depth)
 
     one = max(threads // 2, 1)  # the detector's share of the cores when SGBM runs beside it
     return {
@@ -108,14 +135,25 @@ def pipelines(onnx: Path, calib: StereoCalibration, threads: int) -> dict[str, A
         f"overlapped, detector {one}, 64 disparities": make(narrow, detector_threads=one),
         f"overlapped, detector {one}, grey SGBM": make(grey, detector_threads=one),
         f"overlapped, detector {one}, grey, 64 disparities": make(grey_narrow, detector_threads=one),
+        "depth in regions": make(base, overlap=False, depth="regions"),
+        "depth in regions, 64 disparities": make(narrow, overlap=False, depth="regions"),
+        "depth in regions, grey, 64 disparities": make(grey_narrow, overlap=False, depth="regions"),
     }
 
 
+def reference(pipeline: AvoidancePipeline) -> AvoidancePipeline:
+    """The same pipeline, stages in turn on the whole frame: what its commands are checked against."""
+    return AvoidancePipeline(pipeline.detector, pipeline.calibration, pipeline.planner.config, sgbm=pipeline.sgbm)
+
+
 def measure(variants: dict[str, AvoidancePipeline], pairs, rounds: int) -> tuple[dict, dict]:
-    """Interleaved timings per pipeline; per pipeline and frame, whether its command equals its own
-    sequential run's (overlapping changes nothing) and whether its action equals the baseline's."""
+    """Interleaved timings per pipeline; per pipeline and frame, whether its command equals that of the same
+    settings run in turn on the whole frame (overlapping and depth in regions change nothing) and whether its
+    action equals the baseline's. The frames go through every pipeline in their order (depth in regions
+    looks at the previous command)."""
     times: dict[str, list] = {k: [] for k in variants}
     same: dict[str, list[tuple[bool, bool]]] = {k: [] for k in variants}
+    references = {name: reference(p) for name, p in variants.items()}
     for pipeline in variants.values():
         pipeline(*pairs[0])
     for r in range(rounds):
@@ -124,18 +162,16 @@ def measure(variants: dict[str, AvoidancePipeline], pairs, rounds: int) -> tuple
                 out = pipeline(left, right)
                 times[name].append((out.timings, out.total_ms))
                 if r == 0:
-                    pipeline.overlap, overlap = False, pipeline.overlap
-                    sequential = pipeline(left, right).command
-                    pipeline.overlap = overlap
+                    whole = references[name](left, right).command
                     baseline = same[BASELINE][-1][2] if name != BASELINE else out.command.action
                     # repr: a NaN distance is equal to itself there, unlike in ==
-                    same[name].append((repr(sequential) == repr(out.command), out.command.action == baseline, baseline))
+                    same[name].append((repr(whole) == repr(out.command), out.command.action == baseline, baseline))
     return times, same
 
 
 def table(times: dict, same: dict) -> dict:
     header = " | ".join(f"{s} ms" for s in STAGES)
-    print(f"| pipeline | {header} | frame ms | frames/s | speed-up | = sequential | action = baseline's |")
+    print(f"| pipeline | {header} | frame ms | frames/s | speed-up | = whole frame in turn | action = baseline's |")
     print("|" + "---|" * (len(STAGES) + 6))
     base = statistics.median(w for _, w in times[BASELINE])
     rows = {}
@@ -155,7 +191,9 @@ def table(times: dict, same: dict) -> dict:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--threads", type=int, default=2)
-    ap.add_argument("--frames", type=int, default=20)
+    ap.add_argument("--course", type=int, default=2, help="frames of this course's flight (default 2, the main job's)")
+    ap.add_argument("--random", action="store_true", help="random scenes instead of a flight (obstacles 2-14 m ahead)")
+    ap.add_argument("--frames", type=int, default=0, help="frames (0: the whole flight; random scenes: 20)")
     ap.add_argument("--rounds", type=int, default=2, help="passes over the frames")
     ap.add_argument("--rectify", action="store_true", help="a distorted, toed-in rig: both images are remapped")
     ap.add_argument("--weights", default=None, help="a UAD-YOLOv8 (V4) checkpoint")
@@ -165,7 +203,8 @@ def main() -> None:
     cv2.setNumThreads(args.threads)
     rig = StereoRig()
     calib = raw_rig(rig) if args.rectify else rig_calibration(rig)
-    pairs = frames(rig, args.frames)
+    pairs = frames(rig, args.frames or 20) if args.random else flight_frames(args.course, args.frames)
+    where = f"{len(pairs)} random scenes" if args.random else f"course {args.course}'s flight, {len(pairs)} frames"
     v4, source = v4_model(args.weights)
     with tempfile.TemporaryDirectory() as tmp, warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -175,7 +214,7 @@ def main() -> None:
     for pipeline in variants.values():
         pipeline.close()
     print(
-        f"uad-avoid frame, 640x480 stereo ({'remapped' if args.rectify else 'ideal'} rig), {args.frames} frames x "
+        f"uad-avoid frame, 640x480 stereo ({'remapped' if args.rectify else 'ideal'} rig), {where} x "
         f"{args.rounds} rounds, {args.threads} threads, {platform.processor() or platform.machine()}, "
         f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f}; V4 {source}, onnxruntime 240x320"
     )

@@ -5,10 +5,11 @@ so both report the same stage timings. The detector is any callable that takes a
 returns its detections (``uadlib.runtime.Detector`` for an exported model); it runs on the rectified
 left image, so its boxes and the depth map share one pixel grid.
 
-Depth and detection need only the rectified pair, not each other, so by default SGBM runs on a worker
-thread while the detector runs on the calling one: OpenCV's matcher and onnxruntime both release the
-GIL, and on a two-core computer the two stages share the cores instead of taking turns. Both stages
-compute exactly what they compute one after the other, so the command is the same either way.
+Depth and detection need only the rectified pair, not each other, so with ``overlap=True`` SGBM runs on
+a worker thread while the detector runs on the calling one (OpenCV's matcher and onnxruntime both release
+the GIL). Both stages compute exactly what they compute one after the other, so the command is the same
+either way. The default runs them in turn: on a quiet two-core machine the overlap was measured slower
+(docs/avoid.md), faster only while other jobs loaded the cores.
 """
 
 from __future__ import annotations
@@ -25,9 +26,15 @@ from uadlib.avoid.planner import AvoidanceConfig, AvoidancePlanner, Command
 from uadlib.runtime.errors import RuntimeInputError
 from uadlib.stereo.calibration import StereoCalibration
 from uadlib.stereo.disparity import SGBMConfig, compute_disparity, depth_from_disparity
+from uadlib.stereo.partial import partial_disparity
 from uadlib.stereo.rectification import rectification_maps, rectify_pair
 
 STAGES = ("rectify", "sgbm", "detect", "plan")
+DEPTH_MODES = ("full", "regions")
+# With depth="regions" these commands are decided again on the whole frame's depth: robust mode's
+# "avoid" reads the near depths of the whole frame for its safe area, and the hover's turn direction is
+# taken from the whole view (the simulator's free side).
+_WHOLE_FRAME_ACTIONS = ("avoid", "hover_rotate")
 
 
 @dataclass(frozen=True)
@@ -84,6 +91,18 @@ def stereo_depth(left: np.ndarray, right: np.ndarray, calibration: StereoCalibra
     return depth_from_disparity(disparity, calibration.focal_px, calibration.baseline)
 
 
+def region_depth(
+    left: np.ndarray,
+    right: np.ndarray,
+    calibration: StereoCalibration,
+    sgbm: SGBMConfig,
+    regions: Sequence[Sequence[float]],
+) -> np.ndarray:
+    """:func:`stereo_depth` inside ``regions`` only (pixel boxes), NaN elsewhere (uadlib.stereo.partial)."""
+    disparity = partial_disparity(left, right, regions, sgbm)
+    return depth_from_disparity(disparity, calibration.focal_px, calibration.baseline)
+
+
 def _is_ideal(calibration: StereoCalibration) -> bool:
     """True when the images are already rectified (no distortion, no rotation): remapping would be a no-op."""
     return (
@@ -110,6 +129,12 @@ class AvoidancePipeline:
             one after the other on the calling thread. The outcome is the same; only the wall time differs:
             on a quiet 2-core machine overlapping was no faster (0.94-0.97x; faster, 1.15x, only while
             other jobs loaded the machine: docs/avoid.md), so it is an option, not the default.
+        depth: "full" (the default) matches the whole frame; "regions" detects first and matches only
+            where the planner reads depth (:meth:`AvoidancePlanner.depth_regions`: the centre region and
+            the pixels Algorithm 2 samples in each box), NaN elsewhere; a command "avoid" or
+            "hover_rotate" is then decided again on the whole frame's depth, so those frames carry the
+            full map and the full-frame decision (and the frame after such a command starts with the whole
+            frame). Not with ``overlap`` (the regions need the detections).
     """
 
     def __init__(
@@ -119,12 +144,19 @@ class AvoidancePipeline:
         config: AvoidanceConfig | None = None,
         sgbm: SGBMConfig | None = None,
         overlap: bool = False,
+        depth: str = "full",
     ):
+        if depth not in DEPTH_MODES:
+            raise ValueError(f"AvoidancePipeline: depth must be one of {', '.join(DEPTH_MODES)}, got {depth!r}")
+        if overlap and depth == "regions":
+            raise ValueError("AvoidancePipeline: depth='regions' needs the detections first; it cannot overlap them")
         self.detector = detector
         self.calibration = calibration
         self.planner = AvoidancePlanner(calibration, config or AvoidanceConfig())
         self.sgbm = sgbm or default_sgbm(calibration)
         self.overlap = overlap
+        self.depth_mode = depth
+        self._whole_next = False  # depth="regions": the last command read the whole frame
         self._maps = None if _is_ideal(calibration) else rectification_maps(calibration)
         self._worker: ThreadPoolExecutor | None = None
         self._lock = threading.Lock()
@@ -141,6 +173,8 @@ class AvoidancePipeline:
         if self._maps is not None:
             left, right = rectify_pair(left, right, self._maps)
         timings["rectify"], t = _lap(start)
+        if self.depth_mode == "regions":
+            return self._in_regions(left, right, timings, t)
         if self.overlap:
             depth, detections = self._overlapped(left, right, timings)
             t = time.perf_counter()
@@ -153,6 +187,31 @@ class AvoidancePipeline:
         timings["plan"], end = _lap(t)
         wall = (end - start) * 1e3 if self.overlap else None
         return FrameOutcome(command, detections, left, depth, timings, wall)
+
+    def _in_regions(self, left: np.ndarray, right: np.ndarray, timings: dict[str, float], t: float) -> FrameOutcome:
+        """Detect, match the regions the planner reads, plan; the whole frame again for the commands that
+        read beyond them. Each stage's time sums its passes."""
+        detections = self.detector(left)
+        timings["detect"], t = _lap(t)
+        timings["sgbm"] = timings["plan"] = 0.0
+        # Commands come in runs (a hover turns for many frames): after a frame that needed the whole
+        # frame, the next one starts there rather than matching its regions first.
+        passes = ("whole",) if self._whole_next else ("regions", "whole")
+        for which in passes:
+            if which == "whole":
+                depth = stereo_depth(left, right, self.calibration, self.sgbm)
+            else:
+                regions = self.planner.depth_regions(detections, left.shape[:2])
+                depth = region_depth(left, right, self.calibration, self.sgbm, regions)
+            sgbm_ms, t = _lap(t)
+            command = self.planner.step(detections, depth)
+            plan_ms, t = _lap(t)
+            timings["sgbm"] += sgbm_ms
+            timings["plan"] += plan_ms
+            if command.action not in _WHOLE_FRAME_ACTIONS:
+                break
+        self._whole_next = command.action in _WHOLE_FRAME_ACTIONS
+        return FrameOutcome(command, detections, left, depth, timings)
 
     def _overlapped(
         self, left: np.ndarray, right: np.ndarray, timings: dict[str, float]

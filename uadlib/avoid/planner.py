@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from uadlib.avoid.adaptive import adaptive_distances, as_boxes, as_depth_map
+from uadlib.avoid.adaptive import adaptive_distances, as_boxes, as_depth_map, sample_points
 from uadlib.avoid.camera import PinholeCamera
 from uadlib.avoid.command import Command
 from uadlib.avoid.config import AvoidanceConfig
@@ -96,6 +96,22 @@ class AvoidancePlanner:
         ``uadlib.runtime`` result) and the (H, W) depth map in metres that their pixels refer to."""
         boxes, names = _unpack(detections)
         return self.plan(boxes, names, depth)
+
+    def depth_regions(self, detections: Sequence[Any], shape: tuple[int, int]) -> list[Box]:
+        """Where :meth:`step` reads the depth map for ``detections`` in an image of ``shape`` (H, W), as
+        (x1, y1, x2, y2) pixel boxes, end-exclusive: the centre region, and for each detection the pixels
+        Algorithm 2 samples. A command "avoid" in robust mode reads more: its safe area counts the near
+        depths of the whole frame."""
+        boxes, names = _unpack(detections)
+        h, w = int(shape[0]), int(shape[1])
+        regions = [centre_region(self.camera, (h, w), self.config)]
+        if len(boxes):
+            points = sample_points(boxes, names, (h, w), self.config)
+            for inside, u, v in zip(points.inside, points.u, points.v):
+                if inside.any():
+                    us, vs = u[inside], v[inside]
+                    regions.append((float(us.min()), float(vs.min()), float(us.max() + 1), float(vs.max() + 1)))
+        return regions
 
     def plan(self, boxes: object, names: Sequence[str], depth: object) -> Command:
         """:meth:`step` on arrays: boxes (N, 4) and their N class names."""

@@ -81,7 +81,9 @@ def open_stereo_run(settings: AvoidSettings, warn: Callable[[str], None] | None 
         try:
             pairs.wait_first(camera.first_frame_timeout_s)
             sgbm = settings.sgbm.config(calibration)
-            pipeline = AvoidancePipeline(make_detector(settings), calibration, settings.planner, sgbm=sgbm)
+            pipeline = AvoidancePipeline(
+                make_detector(settings), calibration, settings.planner, sgbm=sgbm, depth=settings.sgbm.depth
+            )
         except BaseException:
             pairs.close()
             raise
@@ -90,7 +92,11 @@ def open_stereo_run(settings: AvoidSettings, warn: Callable[[str], None] | None 
     files = stereo_pairs(left, right)  # a bad input fails before the model loads
     calibration = load_calibration(calib)
     pipeline = AvoidancePipeline(
-        make_detector(settings), calibration, settings.planner, sgbm=settings.sgbm.config(calibration)
+        make_detector(settings),
+        calibration,
+        settings.planner,
+        sgbm=settings.sgbm.config(calibration),
+        depth=settings.sgbm.depth,
     )
     return StereoRun(files, pipeline, live=False, total=count_pairs(left, right))
 

@@ -82,6 +82,7 @@ class SGBMSettings:
 
     ``num_disparities`` None takes the range that reaches ``nearest_m`` metres with the calibration;
     ``grey: true`` matches the grey images (cheaper; set ``p1: 8``, ``p2: 32``, the one-channel penalties).
+    ``regions: true`` matches only where the planner reads depth (``AvoidancePipeline(depth="regions")``).
     """
 
     nearest_m: float = 1.0
@@ -98,6 +99,12 @@ class SGBMSettings:
     mode: str = "sgbm_3way"
     min_texture: float = 0.5
     grey: bool = False
+    regions: bool = False
+
+    @property
+    def depth(self) -> str:
+        """The pipeline's ``depth`` mode these settings ask for."""
+        return "regions" if self.regions else "full"
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.nearest_m) and self.nearest_m > 0):

@@ -131,6 +131,7 @@ def _fly(args, settings, save_dir: Path, detector) -> dict:
         suite=args.suite,
         detector=detector,
         config=settings.planner,
+        sgbm=settings.sgbm,
         max_steps=args.max_steps,
         draw=not args.no_draw,
         video=args.video,

@@ -15,6 +15,7 @@ from uadlib.stereo.calibration import (
 )
 from uadlib.stereo.chessboard import ChessboardSpec, find_chessboard_corners
 from uadlib.stereo.disparity import SGBMConfig, compute_disparity, depth_from_disparity, depth_map, depth_sigma
+from uadlib.stereo.partial import DisparityWindow, disparity_windows, partial_disparity
 from uadlib.stereo.pointcloud import CAMERA_TO_BODY, camera_mount_rotation, camera_to_body, depth_to_points, pixel_rays
 from uadlib.stereo.ranging import BoxRanges, box_depths, range_boxes
 from uadlib.stereo.rectification import rectification_maps, rectify_pair, rectify_points
@@ -26,6 +27,7 @@ __all__ = [
     "CalibrationFileError",
     "CameraCalibration",
     "ChessboardSpec",
+    "DisparityWindow",
     "SGBMConfig",
     "StereoCalibration",
     "box_depths",
@@ -39,8 +41,10 @@ __all__ = [
     "depth_sigma",
     "depth_to_points",
     "detect_stereo_views",
+    "disparity_windows",
     "find_chessboard_corners",
     "load_calibration",
+    "partial_disparity",
     "pixel_rays",
     "range_boxes",
     "rectification_maps",

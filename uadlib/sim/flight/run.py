@@ -24,6 +24,7 @@ import numpy as np
 from uadlib.avoid.config import AvoidanceConfig
 from uadlib.avoid.pipeline import AvoidancePipeline, FrameOutcome
 from uadlib.avoid.record import AvoidRecorder
+from uadlib.avoid.settings import SGBMSettings
 from uadlib.core.files import write_json
 from uadlib.runtime.results import Detection
 from uadlib.sim.flight.calibration import rig_calibration
@@ -87,6 +88,7 @@ def fly_course(
     suite: str = "standard",
     detector: ImageDetector | None = None,
     config: AvoidanceConfig | None = None,
+    sgbm: SGBMSettings | None = None,
     max_steps: int | None = None,
     draw: bool = True,
     video: bool = False,
@@ -99,8 +101,9 @@ def fly_course(
     ``model`` None flies the ground-truth boxes instead. ``detector`` (a ``uadlib.runtime.Detector`` or any
     callable image -> detections) replaces loading ``model`` (which then only names it in the report);
     ``config`` is the planner's (default :class:`AvoidanceConfig`), its drone size replaced by the simulated
-    drone's. ``draw`` / ``video`` choose the overlays, ``save_frames`` also writes the rendered pairs, and
-    ``on_frame`` receives each frame's JSON record as it is written.
+    drone's; ``sgbm`` the depth stage's (default ``SGBMSettings()``, the pipeline's defaults; ``regions``
+    matches only where the planner reads). ``draw`` / ``video`` choose the overlays, ``save_frames`` also
+    writes the rendered pairs, and ``on_frame`` receives each frame's JSON record as it is written.
     """
     save_dir = Path(save_dir)
     course = make_course(seed, suite=suite)  # a bad suite is one line before anything loads
@@ -118,7 +121,8 @@ def fly_course(
     planner_config = dataclasses.replace(
         config or AvoidanceConfig(), drone_width_m=body.drone_width_m, drone_height_m=body.drone_height_m
     )
-    pipeline = AvoidancePipeline(flown, calibration, planner_config)
+    sgbm = sgbm or SGBMSettings()
+    pipeline = AvoidancePipeline(flown, calibration, planner_config, sgbm=sgbm.config(calibration), depth=sgbm.depth)
     recorder = AvoidRecorder(save_dir, draw=draw, video=video, fps=1.0 / flight.dt_s)
     if save_frames:
         save_calibration(calibration, save_dir / "calib.yaml")
