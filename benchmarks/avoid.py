@@ -24,14 +24,18 @@ The pipelines, all on the same frames:
 - ``..., 64 disparities``: and SGBM's range cut to the 64 disparities that reach 1.34 m (the default
   reaches 1 m with 96);
 - ``..., grey SGBM`` and ``..., grey, 64 disparities``: and SGBM matching the grey images;
-- ``depth in regions``: detection first, then SGBM only where the planner reads depth
+- ``sequential, no spinning``: the baseline with onnxruntime's workers not busy-waiting after a run
+  (``Detector(spinning=False)``);
+- ``depth in regions, no spinning``: detection first, then SGBM only where the planner reads depth
   (``depth="regions"``: the centre region and the boxes' samples; the whole frame for "avoid" and
-  "hover_rotate"), stages in turn; and the same with 64 disparities, and grey with 64 disparities.
+  "hover_rotate"), stages in turn, the detector not spinning (SGBM follows it at once): uad-avoid's
+  pipeline since it has these; and the same with 64 disparities, and grey with 64 disparities.
 
 Each frame also runs through the same settings' pipeline on the whole frame, stages in turn, to check
 that overlapping and depth in regions change nothing: the column "= whole frame in turn" counts the
 equal commands. Timing: one warm-up frame per pipeline, then ``--rounds`` passes over the frames, each
-frame run by every pipeline in turn (a change in machine load hits all alike); per stage the median over
+frame run by every pipeline in turn (a change in machine load hits all alike), ``--gap-ms`` (20) of idle
+time after each so that one detector's spinning workers do not slow the next pipeline down; per stage the median over
 frames, frames per second = 1000 / the median wall time of a frame. Ratios are the baseline's wall
 time over the pipeline's (above 1: faster). On a loaded machine the absolute figures are the load's;
 the ratios from one interleaved run are the comparison.
@@ -46,6 +50,7 @@ import os
 import platform
 import statistics
 import tempfile
+import time
 import warnings
 from pathlib import Path
 
@@ -123,8 +128,8 @@ def pipelines(onnx: Path, calib: StereoCalibration, threads: int) -> dict[str, A
     grey = dataclasses.replace(default_sgbm(calib, channels=1), grey=True)
     grey_narrow = dataclasses.replace(grey, num_disparities=64)
 
-    def make(sgbm, overlap=True, detector_threads=threads, depth="full"):
-        detector = Detector(onnx, threads=detector_threads)
+    def make(sgbm, overlap=True, detector_threads=threads, depth="full", spinning=True):
+        detector = Detector(onnx, threads=detector_threads, spinning=spinning)
         return AvoidancePipeline(detector, calib, sgbm=sgbm, overlap=overlap, depth=depth)
 
     one = max(threads // 2, 1)  # the detector's share of the cores when SGBM runs beside it
@@ -135,9 +140,12 @@ def pipelines(onnx: Path, calib: StereoCalibration, threads: int) -> dict[str, A
         f"overlapped, detector {one}, 64 disparities": make(narrow, detector_threads=one),
         f"overlapped, detector {one}, grey SGBM": make(grey, detector_threads=one),
         f"overlapped, detector {one}, grey, 64 disparities": make(grey_narrow, detector_threads=one),
-        "depth in regions": make(base, overlap=False, depth="regions"),
-        "depth in regions, 64 disparities": make(narrow, overlap=False, depth="regions"),
-        "depth in regions, grey, 64 disparities": make(grey_narrow, overlap=False, depth="regions"),
+        "sequential, no spinning": make(base, overlap=False, spinning=False),
+        "depth in regions, no spinning (uad-avoid's)": make(base, overlap=False, depth="regions", spinning=False),
+        "depth in regions, no spinning, 64 disparities": make(narrow, overlap=False, depth="regions", spinning=False),
+        "depth in regions, no spinning, grey, 64 disparities": make(
+            grey_narrow, overlap=False, depth="regions", spinning=False
+        ),
     }
 
 
@@ -146,7 +154,7 @@ def reference(pipeline: AvoidancePipeline) -> AvoidancePipeline:
     return AvoidancePipeline(pipeline.detector, pipeline.calibration, pipeline.planner.config, sgbm=pipeline.sgbm)
 
 
-def measure(variants: dict[str, AvoidancePipeline], pairs, rounds: int) -> tuple[dict, dict]:
+def measure(variants: dict[str, AvoidancePipeline], pairs, rounds: int, gap_s: float) -> tuple[dict, dict]:
     """Interleaved timings per pipeline; per pipeline and frame, whether its command equals that of the same
     settings run in turn on the whole frame (overlapping and depth in regions change nothing) and whether its
     action equals the baseline's. The frames go through every pipeline in their order (depth in regions
@@ -161,8 +169,10 @@ def measure(variants: dict[str, AvoidancePipeline], pairs, rounds: int) -> tuple
             for name, pipeline in variants.items():
                 out = pipeline(left, right)
                 times[name].append((out.timings, out.total_ms))
+                time.sleep(gap_s)  # a spinning detector's workers go idle before the next pipeline runs
                 if r == 0:
                     whole = references[name](left, right).command
+                    time.sleep(gap_s)
                     baseline = same[BASELINE][-1][2] if name != BASELINE else out.command.action
                     # repr: a NaN distance is equal to itself there, unlike in ==
                     same[name].append((repr(whole) == repr(out.command), out.command.action == baseline, baseline))
@@ -197,6 +207,7 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=2, help="passes over the frames")
     ap.add_argument("--rectify", action="store_true", help="a distorted, toed-in rig: both images are remapped")
     ap.add_argument("--weights", default=None, help="a UAD-YOLOv8 (V4) checkpoint")
+    ap.add_argument("--gap-ms", type=float, default=20.0, help="idle time between two pipelines' frames")
     ap.add_argument("--json", default=None)
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
@@ -210,7 +221,7 @@ def main() -> None:
         warnings.simplefilter("ignore")
         onnx = export_detector(v4, Path(tmp) / "v4-240x320.onnx", imgsz=(240, 320))
         variants = pipelines(onnx, calib, args.threads)
-        times, same = measure(variants, pairs, args.rounds)
+        times, same = measure(variants, pairs, args.rounds, args.gap_ms / 1e3)
     for pipeline in variants.values():
         pipeline.close()
     print(

@@ -11,7 +11,7 @@ from uadlib.avoid import AvoidanceConfig, AvoidancePlanner, adaptive_distances
 from uadlib.avoid.adaptive import sample_points
 from uadlib.avoid.pipeline import AvoidancePipeline, default_sgbm, region_depth, stereo_depth
 from uadlib.avoid.regions import centre_region
-from uadlib.avoid.settings import AvoidSettings, SGBMSettings
+from uadlib.avoid.settings import AvoidSettings, DetectorSettings, SGBMSettings
 from uadlib.core.settings import SettingsError
 from uadlib.runtime.results import Detection
 from uadlib.sim.flight.calibration import rig_calibration
@@ -118,17 +118,30 @@ def test_a_bad_depth_mode_and_regions_with_overlap_are_refused():
 
 
 def test_regions_is_an_sgbm_setting(tmp_path):
-    assert SGBMSettings().depth == "full"
-    assert SGBMSettings(regions=True).depth == "regions"
-    assert AvoidSettings().sgbm.regions is False
+    assert SGBMSettings().depth == "regions"  # uad-avoid's default
+    assert SGBMSettings(regions=False).depth == "full"
+    assert AvoidSettings().sgbm.regions is True
     from uadlib.avoid.settings import load_avoid_settings
 
     path = tmp_path / "avoid.yaml"
-    path.write_text("sgbm:\n  regions: true\n")
-    assert load_avoid_settings(path).sgbm.depth == "regions"
+    path.write_text("sgbm:\n  regions: false\n")
+    assert load_avoid_settings(path).sgbm.depth == "full"
     path.write_text("sgbm:\n  regions: sometimes\n")
     with pytest.raises(SettingsError):
         load_avoid_settings(path)
+
+
+def test_uad_avoids_detector_does_not_spin(monkeypatch):
+    """The avoidance frame runs SGBM on the cores right after detection: its detector's workers sleep."""
+    import uadlib.runtime as runtime
+    from uadlib.avoid.run import make_detector
+
+    seen = {}
+    monkeypatch.setattr(runtime, "Detector", lambda model, **kw: seen.update(kw, model=model))
+    make_detector(AvoidSettings(detector=DetectorSettings(model="m.onnx")))
+    assert seen["model"] == "m.onnx" and seen["spinning"] is False
+    make_detector(AvoidSettings(detector=DetectorSettings(model="m.onnx", spinning=True)))
+    assert seen["spinning"] is True
 
 
 def test_the_planner_config_reaches_the_regions():

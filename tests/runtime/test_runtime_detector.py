@@ -197,6 +197,17 @@ def test_warmup_timings_and_threads(det_onnx, images):
     assert det.stats.images == 0
 
 
+def test_spinning_is_onnxruntimes_by_default_and_can_be_turned_off(det_onnx, images):
+    key = "session.intra_op.allow_spinning"
+    spinning, still = Detector(det_onnx, threads=1), Detector(det_onnx, threads=1, spinning=False)
+    with pytest.raises(RuntimeError):  # no entry: onnxruntime's default, workers spin
+        spinning.session.get_session_options().get_session_config_entry(key)
+    assert still.session.get_session_options().get_session_config_entry(key) == "0"
+    # The switch changes when the workers sleep, never what they compute.
+    for a, b in zip(spinning(images[:2]), still(images[:2])):
+        np.testing.assert_array_equal(a.data, b.data)
+
+
 def test_other_image_kinds_are_converted(det_onnx, images):
     det = Detector(det_onnx)
     img = images[0]

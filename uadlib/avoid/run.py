@@ -52,7 +52,15 @@ def make_detector(settings: AvoidSettings):
 
     d = settings.detector
     model = _required(d.model, "detector.model")
-    return Detector(model, conf=d.conf, iou=d.iou, threads=d.threads, backend=d.backend, precision=d.precision)
+    return Detector(
+        model,
+        conf=d.conf,
+        iou=d.iou,
+        threads=d.threads,
+        backend=d.backend,
+        precision=d.precision,
+        spinning=d.spinning,
+    )
 
 
 def is_live(settings: AvoidSettings) -> bool:

@@ -55,8 +55,9 @@ class CameraSettings:
 @dataclass(frozen=True)
 class DetectorSettings:
     """The exported detector: ``model`` path, thresholds, intra-op ``threads`` (None: the runtime's default,
-    every core), and the ``backend`` and ``precision``
-    :class:`uadlib.runtime.Detector` runs it with (docs/backends.md)."""
+    every core), the ``backend`` and ``precision`` :class:`uadlib.runtime.Detector` runs it with
+    (docs/backends.md), and ``spinning`` (default False: onnxruntime's workers do not busy-wait after a
+    run, so SGBM and the planner get the cores; docs/avoid.md)."""
 
     model: str | None = None
     conf: float = 0.25
@@ -64,6 +65,7 @@ class DetectorSettings:
     threads: int | None = None
     backend: str = "auto"
     precision: str = "auto"
+    spinning: bool = False
 
     def __post_init__(self) -> None:
         for name in ("conf", "iou"):
@@ -82,7 +84,9 @@ class SGBMSettings:
 
     ``num_disparities`` None takes the range that reaches ``nearest_m`` metres with the calibration;
     ``grey: true`` matches the grey images (cheaper; set ``p1: 8``, ``p2: 32``, the one-channel penalties).
-    ``regions: true`` matches only where the planner reads depth (``AvoidancePipeline(depth="regions")``).
+    ``regions`` (default true) matches only where the planner reads depth
+    (``AvoidancePipeline(depth="regions")``: the same commands at less SGBM time, docs/avoid.md); false
+    matches the whole frame on every frame.
     """
 
     nearest_m: float = 1.0
@@ -99,7 +103,7 @@ class SGBMSettings:
     mode: str = "sgbm_3way"
     min_texture: float = 0.5
     grey: bool = False
-    regions: bool = False
+    regions: bool = True
 
     @property
     def depth(self) -> str:

@@ -44,6 +44,9 @@ class Detector(DetectorBase):
             vouch for (:mod:`uadlib.runtime.backends.choice`); :meth:`describe` says what ran and why.
         require_record: False runs an explicitly asked bf16/int8 without a passing accuracy record
             (what :func:`uadlib.export.precision.measure_precisions` does to measure it).
+        spinning: onnxruntime's intra-op workers busy-wait between runs (its default: the fastest
+            back-to-back inference). False frees the cores the moment a run ends, for a frame's other
+            stages: uad-avoid's pipeline runs SGBM and the planner on the same cores (docs/avoid.md).
     Raises:
         RuntimeInputError: a missing or unreadable file, no class names, a size mismatch, an output
             that does not fit the task and classes, a bad setting, a reduced precision without a
@@ -70,10 +73,11 @@ class Detector(DetectorBase):
         backend: str = "auto",
         precision: str = "auto",
         require_record: bool = True,
+        spinning: bool = True,
     ):
         super().__init__(conf, iou, classes, agnostic, multi_label, max_det, max_nms, rotated_iou, batch)
         self.path = Path(path)
-        self.engine, self.choice = self._load(threads, providers, backend, precision, require_record)
+        self.engine, self.choice = self._load(threads, providers, backend, precision, require_record, spinning)
         self.session = getattr(self.engine, "session", None)  # the onnxruntime session (None in OpenVINO)
         wrong_kind = kind_problem(str(self.path), onnx_kind(self.metadata), DETECTOR, "the detector runtime")
         if wrong_kind:  # before the names: an action network has none, and "export it" would mislead
@@ -106,7 +110,7 @@ class Detector(DetectorBase):
 
     # ------------------------------------------------------------------ engine and precision
     def _load(
-        self, threads: int | None, providers, backend: str, precision: str, require_record: bool
+        self, threads: int | None, providers, backend: str, precision: str, require_record: bool, spinning: bool
     ) -> tuple[Backend, Choice]:
         """Read the file's metadata, settle the backend and precision (:func:`choose`), load the engine."""
         check_names(backend, precision)
@@ -123,7 +127,7 @@ class Detector(DetectorBase):
             model = read_model(path)
             raw = rt_metadata(model)
         else:
-            engine = load_backend("onnxruntime", path, threads, "fp32", providers)
+            engine = load_backend("onnxruntime", path, threads, "fp32", providers, spinning=spinning)
             raw = engine.metadata
         self.metadata = parse_metadata(raw)
         stored = self.metadata.get("precision")
@@ -139,7 +143,7 @@ class Detector(DetectorBase):
             vouch=require_record,
         )
         if engine is None or choice.backend != engine.name:
-            engine = load_backend(choice.backend, path, threads, choice.hint, providers, model=model)
+            engine = load_backend(choice.backend, path, threads, choice.hint, providers, model=model, spinning=spinning)
         return engine, choice
 
     @property

@@ -71,13 +71,20 @@ def first_line(e: BaseException, limit: int = 160) -> str:
 
 
 def load_backend(
-    name: str, path: Path, threads: int | None = None, precision: str = "fp32", providers=None, model=None
+    name: str,
+    path: Path,
+    threads: int | None = None,
+    precision: str = "fp32",
+    providers=None,
+    model=None,
+    spinning: bool = True,
 ) -> Backend:
     """Load ``path`` in the engine ``name`` at ``precision`` ("fp32", or "bf16" in OpenVINO).
 
     ``precision`` is the compute precision asked of the engine; a quantized (int8) or fp16 file runs
     as stored with "fp32" asked. ``providers`` are onnxruntime execution providers; ``model`` an
-    OpenVINO model already read from ``path``.
+    OpenVINO model already read from ``path``; ``spinning=False`` keeps onnxruntime's idle workers from
+    busy-waiting (OpenVINO's CPU plugin decides that itself).
     """
     check_file(path)
     if name == "onnxruntime":
@@ -87,7 +94,7 @@ def load_backend(
             raise RuntimeInputError("precision 'bf16' runs in OpenVINO only (backend='openvino')")
         from uadlib.runtime.backends.onnxruntime import OrtBackend
 
-        return OrtBackend(path, threads, providers)
+        return OrtBackend(path, threads, providers, spinning)
     if name == "openvino":
         if not openvino_installed():
             raise RuntimeInputError(OPENVINO_EXTRA)

@@ -17,8 +17,12 @@ def _static(shape) -> tuple[int | None, ...]:
     return tuple(d if isinstance(d, int) else None for d in shape)
 
 
-def session(path: Path, threads: int | None, providers):
-    """An onnxruntime session of ``path``; one-line :class:`RuntimeInputError` for what cannot load."""
+def session(path: Path, threads: int | None, providers, spinning: bool = True):
+    """An onnxruntime session of ``path``; one-line :class:`RuntimeInputError` for what cannot load.
+
+    ``spinning=False`` stops the intra-op workers from busy-waiting between runs, where they would hold
+    the cores that the next stage of a frame (SGBM, the planner) needs.
+    """
     import onnxruntime as ort  # here, not at the top: `import uadlib.runtime` (NMS, results) stays light
 
     options = ort.SessionOptions()
@@ -26,6 +30,8 @@ def session(path: Path, threads: int | None, providers):
     if threads is not None:
         options.intra_op_num_threads = positive_int(threads, "threads")
         options.inter_op_num_threads = 1
+    if not spinning:
+        options.add_session_config_entry("session.intra_op.allow_spinning", "0")
     providers = list(providers) if providers else ["CPUExecutionProvider"]
     available = ort.get_available_providers()
     missing = [p for p in providers if (p[0] if isinstance(p, (tuple, list)) else p) not in available]
@@ -45,8 +51,8 @@ class OrtBackend:
     name = "onnxruntime"
     precision = "fp32"
 
-    def __init__(self, path: Path, threads: int | None = None, providers=None):
-        self.session = session(path, threads, providers)
+    def __init__(self, path: Path, threads: int | None = None, providers=None, spinning: bool = True):
+        self.session = session(path, threads, providers, spinning)
         self.metadata = dict(self.session.get_modelmeta().custom_metadata_map)
         self.inputs = [
             InputSpec(i.name, _static(i.shape), i.type, _INPUT_TYPES.get(i.type)) for i in self.session.get_inputs()

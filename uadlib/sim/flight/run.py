@@ -77,7 +77,7 @@ class _TruthBoxes:
 def _load_detector(model: str | Path) -> Any:
     from uadlib.runtime import Detector  # onnxruntime loads only when a model flies
 
-    return Detector(model)
+    return Detector(model, spinning=False)  # the frame's SGBM runs on the same cores (docs/avoid.md)
 
 
 def fly_course(
@@ -101,8 +101,8 @@ def fly_course(
     ``model`` None flies the ground-truth boxes instead. ``detector`` (a ``uadlib.runtime.Detector`` or any
     callable image -> detections) replaces loading ``model`` (which then only names it in the report);
     ``config`` is the planner's (default :class:`AvoidanceConfig`), its drone size replaced by the simulated
-    drone's; ``sgbm`` the depth stage's (default ``SGBMSettings()``, the pipeline's defaults; ``regions``
-    matches only where the planner reads). ``draw`` / ``video`` choose the overlays, ``save_frames`` also
+    drone's; ``sgbm`` the depth stage's (default ``SGBMSettings()``: uad-avoid's, SGBM only where the
+    planner reads depth). ``draw`` / ``video`` choose the overlays, ``save_frames`` also
     writes the rendered pairs, and ``on_frame`` receives each frame's JSON record as it is written.
     """
     save_dir = Path(save_dir)
