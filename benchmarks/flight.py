@@ -211,9 +211,18 @@ def fly_study(task: tuple[str, str, str, int, int, int, str | None]) -> dict:
         "width": width,
         "height": height,
         "family": course.family,
+        "course": course_digest(course),
         "wall_s": round(time.perf_counter() - t0, 1),
         **result.summary(),
     }
+
+
+def course_digest(course) -> str:
+    """A short fingerprint of a course's obstacles: a record flown on a course drawn differently since
+    (another family, changed sizes or positions) no longer matches it."""
+    import hashlib
+
+    return hashlib.sha1(repr(course.obstacles).encode()).hexdigest()[:12]
 
 
 def _key(r: dict) -> tuple:
@@ -322,6 +331,23 @@ def detector_study(argv: list[str] | None = None) -> None:
     suites = list(SUITES) if args.suite == "both" else [args.suite]
     model = study_model(args.model, args.width, args.height, args.export_dir) if TRAINED in args.detectors else None
     records = [r for r in load_records(args.out) if r.get("width") == args.width and r.get("height") == args.height]
+    # A record of a course drawn from another family than the suite gives that seed today (the suite's
+    # families changed since it was flown) is stale: it is flown again, and left out of the tables.
+    courses: dict[tuple[str, int], tuple[str, str]] = {}
+    for r in records:
+        key = (r["suite"], int(r["seed"]))
+        if key not in courses:
+            course = make_course(key[1], suite=key[0])
+            courses[key] = (course.family, course_digest(course))
+
+    def current(r: dict) -> bool:
+        family, digest = courses[(r["suite"], int(r["seed"]))]
+        return r.get("family") == family and r.get("course", digest) == digest
+
+    stale = [r for r in records if not current(r)]
+    if stale:
+        print(f"{len(stale)} flights in {args.out} are of courses the suite no longer draws: flown again", flush=True)
+        records = [r for r in records if current(r)]
     done = {_key(r) for r in records}
     # Seed-major order: a cut-off run has every setting on its first seeds.
     tasks = [
