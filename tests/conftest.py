@@ -28,11 +28,13 @@ def uadlib_log_level():
     logger.setLevel(level)
 
 
-@pytest.fixture
+@pytest.fixture(autouse=True)
 def one_thread():
-    """torch on one intra-op thread for the test, restored after it: tiny models run fastest on one
-    thread, and on a busy machine two threads mostly wait for each other. Folders of tiny-model tests
-    turn it on for every test (``tests/engine``, ``tests/runtime``, ``tests/ablate`` conftests)."""
+    """torch on one intra-op thread for every test, restored after it. The tests' models and images are
+    small: on a quiet 2-core machine one thread ran tests/models and tests/nn in 64 s against 69 s with
+    two, and on a busy machine two threads mostly wait for each other (a 64 px forward and backward of
+    yolov8n took 7.6 s with two threads and 0.05 s with one while other jobs held the cores). A test
+    that needs more threads sets them itself."""
     import torch
 
     n = torch.get_num_threads()

@@ -86,7 +86,7 @@ def tiny_cfg(tmp_path_factory) -> dict:
     }
 
 
-def test_train_returns_the_run_and_its_final_metrics(tiny_cfg, one_thread, capsys):
+def test_train_returns_the_run_and_its_final_metrics(tiny_cfg, capsys):
     from uadlib.engine.run_results import TrainResults
 
     results = uadlib.train(tiny_cfg)  # verbose: the trainer's final validation of best.pt writes metrics.json
@@ -99,7 +99,7 @@ def test_train_returns_the_run_and_its_final_metrics(tiny_cfg, one_thread, capsy
     assert TrainResults.from_run(results.save_dir) == results
 
 
-def test_a_quiet_run_evaluates_best_pt_for_its_metrics(tiny_cfg, one_thread):
+def test_a_quiet_run_evaluates_best_pt_for_its_metrics(tiny_cfg):
     from uadlib.models import read_checkpoint
 
     results = uadlib.train(tiny_cfg, verbose=False)  # the trainer writes no metrics.json then
@@ -110,13 +110,13 @@ def test_a_quiet_run_evaluates_best_pt_for_its_metrics(tiny_cfg, one_thread):
     assert results.metrics.fitness == pytest.approx(recorded["fitness"])
 
 
-def test_train_without_validation_has_no_metrics(tiny_cfg, one_thread):
+def test_train_without_validation_has_no_metrics(tiny_cfg):
     results = uadlib.train(tiny_cfg, verbose=False, val=False)
     assert results.metrics is None and results.last is not None and results.epochs == 1
     assert "1 epoch" in results.summary() and "mAP50" not in results.summary()
 
 
-def test_uad_train_ends_with_the_results_summary(tiny_cfg, tmp_path, one_thread, capsys):
+def test_uad_train_ends_with_the_results_summary(tiny_cfg, tmp_path, capsys):
     import yaml
 
     from uadlib.cli.train import main

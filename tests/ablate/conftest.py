@@ -1,4 +1,4 @@
-"""Shared fixtures of the ablation tests: one thread, a tiny synthetic set and a micro recipe writer."""
+"""Shared fixtures of the ablation tests: a tiny synthetic set and a micro recipe writer."""
 
 from pathlib import Path
 
@@ -8,11 +8,6 @@ import yaml
 from uadlib.data.synth import make_uad_dataset
 
 TINY = {"scales": {"t": [0.33, 0.0625, 1024]}, "scale": "t"}  # yolov8 at 8-64 channels: fractions of a second a step
-
-
-@pytest.fixture(autouse=True)
-def _every_test_on_one_thread(one_thread):
-    """tests/conftest.py's ``one_thread`` for every test of this folder."""
 
 
 @pytest.fixture(scope="session")

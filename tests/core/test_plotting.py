@@ -96,7 +96,7 @@ def tiny_val(tmp_path):
     return ckpt, tmp_path / "data.yaml"
 
 
-def test_validate_without_matplotlib_returns_metrics(no_matplotlib, caplog, tiny_val, tmp_path, one_thread):
+def test_validate_without_matplotlib_returns_metrics(no_matplotlib, caplog, tiny_val, tmp_path):
     from uadlib.data import YOLODataset, build_dataloader
     from uadlib.engine.data_setup import eval_dataset
     from uadlib.engine.validator import validate
@@ -135,7 +135,7 @@ def test_uad_val_without_matplotlib_prints_one_warning(tiny_val, tmp_path):
     assert not list((tmp_path / "r").rglob("*.png"))
 
 
-def test_training_with_plots_on_without_matplotlib_ends_cleanly(no_matplotlib, caplog, tmp_path, one_thread):
+def test_training_with_plots_on_without_matplotlib_ends_cleanly(no_matplotlib, caplog, tmp_path):
     """The trainer's results.png and its final validation's curves are skipped; the run and its metrics stand."""
     from uadlib.data.synth import make_uad_dataset
     from uadlib.engine import train

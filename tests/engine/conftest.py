@@ -1,4 +1,4 @@
-"""Shared fixtures of the engine tests: one thread, tiny model configs and tiny synthetic data sets."""
+"""Shared fixtures of the engine tests: tiny model configs and tiny synthetic data sets."""
 
 from pathlib import Path
 
@@ -6,11 +6,6 @@ import pytest
 
 from uadlib.data.synth import make_uad_dataset
 from uadlib.models.zoo import resolve_config
-
-
-@pytest.fixture(autouse=True)
-def _every_test_on_one_thread(one_thread):
-    """tests/conftest.py's ``one_thread`` for every test of this folder."""
 
 
 def tiny_model_config(base: str = "yolov8.yaml") -> dict:

@@ -26,7 +26,6 @@ HEADS = {"yolov8n-obb-lscd.yaml": 2.381e6, "yolov8n-obb-lsdecd.yaml": 2.597e6, "
 ZOO = [*ATTENTION, *HEADS]
 
 
-pytestmark = pytest.mark.usefixtures("one_thread")  # tests/conftest.py
 
 
 @pytest.mark.parametrize(("name", "paper"), ATTENTION.items())

@@ -150,8 +150,7 @@ def test_chunked_gather_matches_unchunked(monkeypatch, name):
         torch.testing.assert_close(deform_conv2d(*args, mask=case["mask"], sampling="gather", **geo), whole)
 
 
-@pytest.mark.parametrize("sampling", SAMPLINGS)
-def test_gradcheck(sampling):
+def _gradcheck(sampling: str, fast: bool) -> bool:
     case = _case(b=1, c_in=2, c_out=2, hw=(4, 4), spread=2.0, seed=3)
     geo = dict(stride=(1, 1), padding=(1, 1), dilation=(1, 1))
     inputs = [case[n].clone().requires_grad_() for n in ("x", "offset", "mask", "weight", "bias")]
@@ -159,7 +158,20 @@ def test_gradcheck(sampling):
     def fn(x, offset, mask, weight, bias):
         return deform_conv2d(x, offset, weight, bias, mask=mask, sampling=sampling, **geo)
 
-    assert torch.autograd.gradcheck(fn, inputs, eps=1e-6, atol=1e-7)
+    return torch.autograd.gradcheck(fn, inputs, eps=1e-6, atol=1e-7, fast_mode=fast)
+
+
+@pytest.mark.parametrize("sampling", SAMPLINGS)
+def test_gradcheck(sampling):
+    """Analytical against numerical gradients along random directions of every input (gradcheck's fast
+    mode: one Jacobian-vector product each way instead of the whole Jacobian)."""
+    assert _gradcheck(sampling, fast=True)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sampling", SAMPLINGS)
+def test_gradcheck_full_jacobian(sampling):
+    assert _gradcheck(sampling, fast=False)
 
 
 @pytest.mark.parametrize("sampling", SAMPLINGS)

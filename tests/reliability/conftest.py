@@ -1,5 +1,5 @@
-"""Fixtures of the reliability tests: the engine tests' one-thread rule, tiny models and data, and
-helpers to break data and checkpoints."""
+"""Fixtures of the reliability tests: the engine tests' tiny models and data, and helpers to break data
+and checkpoints."""
 
 from __future__ import annotations
 
@@ -14,7 +14,6 @@ assert _spec is not None and _spec.loader is not None
 _engine = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(_engine)
 
-_every_test_on_one_thread = _engine._every_test_on_one_thread  # tests/conftest.py's one_thread, autouse
 uad_1cls = _engine.uad_1cls
 tiny_model_config = _engine.tiny_model_config
 

@@ -26,11 +26,6 @@ IMGSZ = 160
 NAMES = ["pole", "tree", "car"]
 
 
-@pytest.fixture(autouse=True)
-def _every_test_on_one_thread(one_thread):
-    """tests/conftest.py's ``one_thread`` for every test of this folder."""
-
-
 @contextmanager
 def _torch_threads(n: int = 1):
     old = torch.get_num_threads()
