@@ -26,8 +26,6 @@ HEADS = {"yolov8n-obb-lscd.yaml": 2.381e6, "yolov8n-obb-lsdecd.yaml": 2.597e6, "
 ZOO = [*ATTENTION, *HEADS]
 
 
-
-
 @pytest.mark.parametrize(("name", "paper"), ATTENTION.items())
 def test_attention_variants_are_within_1_percent_of_paper_004(name, paper):
     assert count_params(build_model(name, nc=5)) == pytest.approx(paper, rel=0.01)
