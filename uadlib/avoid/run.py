@@ -52,15 +52,9 @@ def make_detector(settings: AvoidSettings):
 
     d = settings.detector
     model = _required(d.model, "detector.model")
-    return Detector(
-        model,
-        conf=d.conf,
-        iou=d.iou,
-        threads=d.threads,
-        backend=d.backend,
-        precision=d.precision,
-        spinning=d.spinning,
-    )
+    # The section's keys are Detector's own arguments, named alike.
+    keys = ("conf", "iou", "threads", "backend", "precision", "spinning")
+    return Detector(model, **{key: getattr(d, key) for key in keys})
 
 
 def is_live(settings: AvoidSettings) -> bool:
