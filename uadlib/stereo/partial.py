@@ -6,7 +6,7 @@ in a window that grows it by ``pad`` pixels on every side and by the disparity r
 only the region's part of the window (the window less those margins) is kept; overlapping windows are
 merged and matched once. Inside the regions the matcher then sees what it sees on the whole frame, up to
 the aggregation paths that would have entered the window from farther away: on rendered 640x480 pairs
-99.97 % of the regions' disparities equal the whole frame's with the default 16 px (docs/avoid.md).
+99.97-100 % of the regions' disparities equal the whole frame's with the default 16 px (docs/stereo.md).
 """
 
 from __future__ import annotations
