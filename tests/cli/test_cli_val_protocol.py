@@ -59,3 +59,15 @@ def test_bad_protocol_is_one_line_exit_2(capsys):
     assert main(["w.pt", "--protocol", "voc"]) == 2
     err = capsys.readouterr().err
     assert err == "uad-val: --protocol: expected one of yolo, coco, both, got 'voc'\n"
+
+
+def test_threads_are_a_flag_and_automatic_by_default(val_setup, capsys):
+    assert main([*val_setup, "--name", "two", "--threads", "2"]) == 0
+    assert torch.get_num_threads() == 2  # tests/conftest.py's one_thread restores it after the test
+    assert "uad-val: 2 torch thread(s) (threads key)" in capsys.readouterr().out
+    assert main([*val_setup, "--name", "auto"]) == 0
+    assert "torch thread(s) (automatic: " in capsys.readouterr().out
+    with pytest.raises(SystemExit) as exit_:  # a parser error: one line
+        main([*val_setup, "--threads", "0"])
+    assert exit_.value.code == 2
+    assert "--threads: expected a positive integer, got 0" in capsys.readouterr().err

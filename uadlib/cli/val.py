@@ -72,6 +72,13 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--iou", type=unit_interval, default=0.7, help="NMS IoU threshold")
     ap.add_argument("--max-det", type=positive_int, default=300)
     ap.add_argument("--workers", type=non_negative_int, default=2)
+    ap.add_argument(
+        "--threads",
+        type=positive_int,
+        default=None,
+        help="torch intra-op threads (default: automatic, as uad-train: the usable cores less those other "
+        "processes keep busy)",
+    )
     ap.add_argument("--device", default="cpu")
     add_backend_arguments(ap)
     ap.add_argument("--project", default="runs/val", help="folder of run directories")
@@ -175,7 +182,16 @@ def _run(args: argparse.Namespace) -> int:
         print(f"uad-val: warning: {note}", file=sys.stderr)
     loader = build_loader(inputs, args.batch, args.workers)  # unusable images: main() reports them
     n_images = len(loader.dataset)  # type: ignore[arg-type]  # a YOLODataset: sized
+    # Two torch threads on cores other jobs hold mostly wait for each other (the main job's validation
+    # took 38 s a batch so): uad-val picks its threads as uad-train does.
+    import torch
+
+    from uadlib.engine.data_setup import thread_count
+
+    threads, why = thread_count(args.threads)
+    torch.set_num_threads(threads)
     print(f"uad-val: {inputs.describe(n_images)}")  # before the evaluation, which may take a while
+    print(f"uad-val: {threads} torch thread(s) ({why})")
     empty = empty_set_note(inputs, loader)
     if empty:  # mAP 0 over nothing is no result: said before the table, which still follows
         print(f"uad-val: warning: {empty}", file=sys.stderr)
