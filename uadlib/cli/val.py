@@ -182,8 +182,8 @@ def _run(args: argparse.Namespace) -> int:
         print(f"uad-val: warning: {note}", file=sys.stderr)
     loader = build_loader(inputs, args.batch, args.workers)  # unusable images: main() reports them
     n_images = len(loader.dataset)  # type: ignore[arg-type]  # a YOLODataset: sized
-    # Two torch threads on cores other jobs hold mostly wait for each other (the main job's validation
-    # took 38 s a batch so): uad-val picks its threads as uad-train does.
+    # Two torch threads on cores other jobs hold mostly wait for each other: uad-val picks its threads
+    # as uad-train does.
     import torch
 
     from uadlib.engine.data_setup import thread_count
