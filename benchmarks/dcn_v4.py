@@ -140,9 +140,7 @@ def build_runs(files: dict, backends: list[str]) -> dict[tuple[str, int, str], C
     for (label, imgsz), path in files.items():
         x = np.random.default_rng(0).random((1, 3, imgsz, imgsz), dtype=np.float32)
         for backend in backends:
-            engine = load_backend(backend, path, 1, "fp32")
-            if backend == "onnxruntime":
-                engine.session = ort_session(path, 1, spinning=False)  # no busy workers between calls
+            engine = load_backend(backend, path, 1, "fp32", spinning=False)  # no busy workers between calls
             runs[(label, imgsz, backend)] = lambda e=engine, v=x: e.run(v)
     return runs
 

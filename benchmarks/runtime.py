@@ -91,20 +91,12 @@ def build_runs(models, sizes, threads, pairs, out: Path, calib, calib_images) ->
                 for backend, precision in pairs:
                     path = files["int8" if precision == "int8" else "fp32"]
                     hint = "fp32" if precision == "int8" else precision
-                    engine = load_backend(backend, path, t, hint)
-                    if backend == "onnxruntime":  # no spinning workers between interleaved calls
-                        _no_spin(engine, path, t)
+                    # no spinning onnxruntime workers between interleaved calls (OpenVINO ignores it)
+                    engine = load_backend(backend, path, t, hint, spinning=False)
                     key = (name, imgsz, t, backend, precision)
                     runs[key] = lambda e=engine, v=x: e.run(v)
                     computed[key] = "int8" if precision == "int8" else engine.precision
     return runs, computed
-
-
-def _no_spin(engine, path: Path, threads: int) -> None:
-    """Replace the backend's session with one whose idle worker threads sleep (a fairer interleaved run)."""
-    from uadlib.export.verify import ort_session
-
-    engine.session = ort_session(path, threads, spinning=False)
 
 
 def time_interleaved(runs: dict, rounds: int) -> dict:
