@@ -31,9 +31,9 @@ def uadlib_log_level():
 @pytest.fixture(autouse=True)
 def one_thread():
     """torch on one intra-op thread for every test, restored after it. The tests' models and images are
-    small: on a quiet 2-core machine one thread ran tests/models and tests/nn in 64 s against 69 s with
-    two, and on a busy machine two threads mostly wait for each other (a 64 px forward and backward of
-    yolov8n took 7.6 s with two threads and 0.05 s with one while other jobs held the cores). A test
+    small: timed by hand on the 2-core development machine, one thread ran tests/models and tests/nn in
+    64 s against 69 s with two when quiet, and on a busy machine two threads mostly wait for each other
+    (a 64 px forward and backward of yolov8n: 7.6 s with two threads, 0.05 s with one). A test
     that needs more threads sets them itself."""
     import torch
 

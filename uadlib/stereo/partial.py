@@ -5,8 +5,8 @@ disparity range to its left, and the cost paths SGBM aggregates across the image
 in a window that grows it by ``pad`` pixels on every side and by the disparity range on the left, and
 only the region's part of the window (the window less those margins) is kept; overlapping windows are
 merged and matched once. Inside the regions the matcher then sees what it sees on the whole frame, up to
-the aggregation paths that would have entered the window from farther away: on rendered 640x480 pairs
-99.97-100 % of the regions' disparities equal the whole frame's with the default 16 px (docs/stereo.md).
+the aggregation paths that would have entered the window from farther away (on the rendered 640x480
+pair of the tests every disparity in the regions equals the whole frame's with the default 16 px).
 """
 
 from __future__ import annotations
