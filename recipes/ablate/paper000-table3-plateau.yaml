@@ -1,8 +1,9 @@
 # Paper 000 (Du et al., UAD-YOLOv8), Table 3 to a plateau on small obstacles: the ablation from YOLOv8n
 # (Base) to UAD-YOLOv8 (V4) on the small-object synthetic set (most obstacles under 32 px at 256 px, as on
 # UAD), every arm-seed trained until its validation mAP50 is flat (the mean of its last 5 epochs within
-# 1 point of the mean of the 5 before) or 60 epochs, three seeds, AdamW with a step per batch (SGD's
-# nominal batch of 64 gives too few steps on 240 images). docs/reproductions.md publishes the result.
+# 1 point of the mean of the 5 before): a 60-epoch schedule, then up to 20 epochs more at its final
+# learning rate for a seed still climbing; three seeds, AdamW with a step per batch (SGD's nominal
+# batch of 64 gives too few steps on 240 images). docs/reproductions.md publishes the result.
 #   uad-ablate paper000-table3-plateau.yaml --threads 1 --jobs 2
 name: paper000-table3-plateau
 title: "Paper 000, Table 3 to a plateau: Base, V1-V4 on small obstacles (synthetic, 256 px)"
@@ -14,6 +15,7 @@ train:
   single_cls: true
   imgsz: 256
   epochs: 60
+  extra_epochs: 20
   batch: 8
   nbs: 8
   optimizer: AdamW

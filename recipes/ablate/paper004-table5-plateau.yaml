@@ -1,7 +1,8 @@
 # Paper 004 (Wu et al., landing on a moving platform), Table 5 to a plateau: YOLOv8n-OBB, + CBAM and
 # + CBAM + DyHead on the synthetic top-down landing set (oriented boxes, 320 px), every arm-seed trained
 # until its validation mAP50 is flat (the mean of its last 5 epochs within 1 point of the mean of the 5
-# before) or 60 epochs, three seeds, AdamW with a step per batch. docs/reproductions.md publishes the result.
+# before): a 60-epoch schedule, then up to 20 epochs more at its final learning rate for a seed still
+# climbing; three seeds, AdamW with a step per batch. docs/reproductions.md publishes the result.
 #   uad-ablate paper004-table5-plateau.yaml --threads 1 --jobs 2
 name: paper004-table5-plateau
 title: "Paper 004, Table 5 to a plateau: YOLOv8n-OBB, +CBAM, +CBAM+DyHead (synthetic landing, 320 px)"
@@ -12,6 +13,7 @@ train:
   data: synth-landing.yaml
   imgsz: 320
   epochs: 60
+  extra_epochs: 20
   batch: 8
   nbs: 8
   optimizer: AdamW

@@ -115,6 +115,40 @@ def test_without_a_plateau_the_seed_runs_its_epochs(tiny_data, tmp_path):
     assert not (results / "arms" / "a" / "seed0" / "plateau.json").exists()
 
 
+@pytest.mark.slow  # shares a two-arm, two-seed ablation (about 14 s)
+def test_extra_epochs_do_not_reopen_a_seed_at_its_plateau(flat, tmp_path, monkeypatch):
+    recipe, results, _ = flat
+    import yaml
+
+    spec = yaml.safe_load(recipe.read_text())
+    spec["train"]["extra_epochs"] = 3  # a budget key: not part of the fingerprint, so no "another configuration"
+
+    def no_training(self, epoch):
+        raise AssertionError("a seed at its plateau trained again")
+
+    monkeypatch.setattr(loop_module.EpochLoop, "run", no_training)
+    run(write_recipe(tmp_path, spec), project=results.parent, printer=lambda s: None)
+    status = json.loads((results / "arms" / "b" / "status.json").read_text())
+    assert status["state"] == "done"
+    assert json.loads((results / "arms" / "b" / "seed1" / "eval.json").read_text())["epochs_trained"] == 2
+
+
+@pytest.mark.slow  # a one-seed training of 2 epochs, then 1 more (about 5 s)
+def test_a_seed_stopped_at_its_epochs_trains_on_when_extra_epochs_allow_more(tiny_data, tmp_path):
+    spec = micro_recipe(tiny_data, ARMS[:1])
+    spec["train"]["epochs"] = 2
+    results = run(write_recipe(tmp_path, spec), project=tmp_path / "runs", printer=lambda s: None)
+    seed = results / "arms" / "a" / "seed0"
+    before = json.loads((seed / "eval.json").read_text())
+    assert before["stopped"] == "epochs" and before["epochs_trained"] == 2
+    spec["train"]["extra_epochs"] = 1
+    run(write_recipe(tmp_path, spec), project=tmp_path / "runs", printer=lambda s: None)
+    after = json.loads((seed / "eval.json").read_text())
+    assert after["fingerprint"] == before["fingerprint"]
+    assert after["stopped"] == "epochs" and after["epochs_trained"] == 3 and after["epochs_max"] == 3
+    assert [int(r["epoch"]) for r in _csv(seed / "results.csv")] == [1, 2, 3]
+
+
 def _parse(plateau):
     return parse_recipe({"arms": [{"name": "a"}], "plateau": plateau}, where="r.yaml").plateau
 

@@ -61,6 +61,10 @@ def test_lr_schedules_hand_values():
     cos = lr_factor(10, 0.1, cosine=True)
     assert cos(0) == pytest.approx(1.0) and cos(10) == pytest.approx(0.1) and cos(5) == pytest.approx(0.55)
     assert cos(2.5) == pytest.approx(0.1 + 0.9 * (1 + math.cos(math.pi / 4)) / 2)
+    # extra epochs after the schedule stay at its final rate (the linear rule would go below it, the
+    # cosine one climb back)
+    assert [lin(x) for x in (11, 15, 30)] == pytest.approx([0.1] * 3)
+    assert [cos(x) for x in (11, 15, 30)] == pytest.approx([0.1] * 3)
 
 
 def test_warmup_ramps_lr_and_momentum_linearly():

@@ -117,6 +117,27 @@ def test_resume_keeps_the_config(data, tmp_path):
     assert len(rows(run)) == 1
 
 
+def test_extra_epochs_train_at_the_final_rate_and_a_finished_run_given_more_continues_exactly(data, tmp_path):
+    cfg = base_cfg(data, tmp_path, epochs=2, batch=2, deterministic=True, val=False, lrf=0.1, warmup_epochs=0)
+    straight = train(cfg, name="straight", extra_epochs=2)
+    log = rows(straight)
+    assert [int(r["epoch"]) for r in log] == [1, 2, 3, 4]
+    lr0 = cfg.get("lr0", 0.01)
+    # the schedule's last epoch is above lr0 * lrf; both extra epochs sit at it
+    assert float(log[1]["lr/pg0"]) > lr0 * 0.1
+    assert [float(r["lr/pg0"]) for r in log[2:]] == pytest.approx([lr0 * 0.1] * 2, rel=1e-6)
+    short = train(cfg, name="short")  # stops at its 2 epochs, then is given 2 more
+    assert len(rows(short)) == 2
+    assert resume(short, extra_epochs=2) == short
+    a = torch.load(straight / "weights" / "last.pt", weights_only=True)
+    b = torch.load(short / "weights" / "last.pt", weights_only=True)
+    assert b["epoch"] == a["epoch"] == 3
+    for key in a["model"]:
+        torch.testing.assert_close(b["train_state"]["model"][key], a["train_state"]["model"][key], rtol=1e-6, atol=1e-7)
+    for col in ("train/box_loss", "lr/pg0"):
+        assert [float(r[col]) for r in rows(short)] == pytest.approx([float(r[col]) for r in log], rel=1e-5)
+
+
 class _NanEvery:
     """Wraps the criterion; calls whose number is in ``bad`` return a NaN loss."""
 

@@ -215,7 +215,7 @@ def run_seed(
         changed = "; ".join(differences(meta.get("config", {}), recorded)[:3]) or "the configuration"
         raise ArmChanged(f"{run} was trained with another configuration ({changed}); remove it or use another --name")
     done = read_json(run / "eval.json")
-    if done is not None and done.get("fingerprint") == digest:
+    if done is not None and done.get("fingerprint") == digest and not _can_train_on(done, cfg):
         if done.get("protocol", "yolo") != recipe.protocol and _rank() == 0:  # trained: only the evaluation changes
             done = {"fingerprint": digest, "seed": seed, **evaluate(run, cfg, recipe.split, threads, recipe.protocol)}
             write_json(run / "eval.json", done)
@@ -239,6 +239,14 @@ def run_seed(
     return record
 
 
+def _can_train_on(done: dict[str, Any], cfg: dict[str, Any]) -> bool:
+    """Whether a finished seed has epochs left: it stopped at its epoch budget (not at its plateau, not by
+    ``patience``) and the recipe's ``extra_epochs`` now allow more. They only add epochs after the
+    schedule's end, so training on gives what a run with them from the start gives."""
+    budget = int(cfg["epochs"]) + int(cfg.get("extra_epochs", 0))
+    return done.get("stopped") == "epochs" and int(done.get("epochs_trained", budget)) < budget
+
+
 def _train_seed(
     run: Path,
     folder: Path,
@@ -255,7 +263,8 @@ def _train_seed(
     report = None if on_epoch is None else (lambda done_, total, sec: on_epoch(name, seed, done_, total, sec))
     callbacks = _epoch_callbacks(run, plateau, report)
     if (run / "weights" / "last.pt").is_file():
-        trainer = Trainer.resume(run, {**runtime, "verbose": False, "progress": False}, callbacks=callbacks)
+        overrides = {**runtime, "verbose": False, "progress": False, "extra_epochs": int(cfg.get("extra_epochs", 0))}
+        trainer = Trainer.resume(run, overrides, callbacks=callbacks)
     else:
         if _rank() == 0:
             write_json(run / "ablate.json", {"fingerprint": digest, "config": recorded})
@@ -265,13 +274,15 @@ def _train_seed(
 
 
 def training_record(run: Path, cfg: dict[str, Any]) -> dict[str, Any]:
-    """How long a seed trained: epochs run, why it stopped (the plateau or the epoch budget), seconds."""
+    """How long a seed trained: epochs run, why it stopped (the plateau or the epoch budget: the schedule's
+    ``epochs`` and the ``extra_epochs`` after it), seconds."""
     stopped = read_json(run / PLATEAU_FILE)
     epochs = len(curve(run))
+    budget = int(cfg["epochs"]) + int(cfg.get("extra_epochs", 0))
     return {
         "epochs_trained": epochs,
-        "epochs_max": int(cfg["epochs"]),
-        "stopped": "plateau" if stopped is not None else ("epochs" if epochs >= int(cfg["epochs"]) else "early"),
+        "epochs_max": budget,
+        "stopped": "plateau" if stopped is not None else ("epochs" if epochs >= budget else "early"),
         "train_s": round(train_seconds(run), 1),
     }
 

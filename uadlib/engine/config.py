@@ -133,7 +133,13 @@ GROUPS: dict[str, list[tuple[str, Any, Callable[[Any], str | None], str]]] = {
         ),
     ],
     "optimisation": [
-        ("epochs", 300, _num(1, integer=True), "training epochs"),
+        ("epochs", 300, _num(1, integer=True), "training epochs (the learning-rate schedule's length)"),
+        (
+            "extra_epochs",
+            0,
+            _num(0, integer=True),
+            "epochs trained after `epochs` at the schedule's final learning rate (lr0 * lrf); a resume may raise it",
+        ),
         ("batch", 8, _num(1, integer=True), "images per optimizer step over all ranks (split across DDP ranks)"),
         ("nbs", 64, _num(1, integer=True), "nominal batch size: gradients are accumulated to about this many images"),
         ("optimizer", "SGD", _str(choices=OPTIMIZERS), "SGD (Nesterov momentum), AdamW or Adam"),
@@ -204,6 +210,7 @@ INT_KEYS = (
     "workers",
     "threads",
     "epochs",
+    "extra_epochs",
     "batch",
     "nbs",
     "nan_abort",
@@ -217,8 +224,10 @@ INT_KEYS = (
 )
 # string keys whose values YAML may read as numbers (device=0, name=2) are taken as strings
 STR_KEYS = ("model", "weights", "data", "iou_type", "optimizer", "project", "name", "device", "mlflow_uri")
-# keys a resumed run may change: they do not affect the numbers it computes
+# keys a resumed run may change: they do not affect the numbers its epochs compute (extra_epochs only
+# adds epochs after the schedule's end, so a run given more of them continues exactly where it stopped)
 RESUME_OVERRIDABLE = (
+    "extra_epochs",
     "device",
     "workers",
     "threads",

@@ -43,6 +43,7 @@ class LoopSettings:
     warmup_momentum: float
     clip_grad: float
     close_mosaic: int = 0
+    extra_epochs: int = 0
     log_interval: int = 10
     progress: bool = False
     verbose: bool = False
@@ -168,7 +169,8 @@ class EpochLoop:
     def _bar(self, epoch: int, nb: int) -> tqdm | None:
         if not (self.p.ctx.main and self.s.progress):
             return None
-        return tqdm(self.p.loader, total=nb, desc=f"epoch {epoch + 1}/{self.s.epochs}", dynamic_ncols=True, leave=False)
+        total = self.s.epochs + self.s.extra_epochs
+        return tqdm(self.p.loader, total=nb, desc=f"epoch {epoch + 1}/{total}", dynamic_ncols=True, leave=False)
 
     def _forward_backward(self, batch: dict, sync: bool) -> tuple[torch.Tensor, torch.Tensor]:
         p = self.p

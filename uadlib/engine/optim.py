@@ -69,13 +69,14 @@ def build_optimizer(
 
 
 def lr_factor(epochs: int, lrf: float, cosine: bool = False) -> Callable[[float], float]:
-    """The schedule's multiplier of lr0 at epoch ``x``: 1 at x = 0, ``lrf`` at x = ``epochs``.
+    """The schedule's multiplier of lr0 at epoch ``x``: 1 at x = 0, ``lrf`` at x = ``epochs`` and after it
+    (the ``extra_epochs`` train at the final rate).
 
     Linear: ``(1 - x / epochs) (1 - lrf) + lrf``; cosine: ``lrf + (1 - lrf) (1 + cos(pi x / epochs)) / 2``.
     """
     if cosine:
-        return lambda x: lrf + (1.0 - lrf) * (1.0 + math.cos(math.pi * x / epochs)) / 2.0
-    return lambda x: (1.0 - x / epochs) * (1.0 - lrf) + lrf
+        return lambda x: lrf + (1.0 - lrf) * (1.0 + math.cos(math.pi * min(x, epochs) / epochs)) / 2.0
+    return lambda x: (1.0 - min(x, epochs) / epochs) * (1.0 - lrf) + lrf
 
 
 def warmup_iterations(warmup_epochs: float, batches_per_epoch: int) -> int:
