@@ -7,9 +7,10 @@
     python benchmarks/flight.py --suite both --courses 50 --jobs 2 --out runs/flight-study.jsonl
 
 With ``--suite hard|standard|both``: the detector study (``detector_study``) on that suite's
-courses, SGBM depth throughout: no detector, true boxes at recall 0.5 / 0.9 / 1.0 and the trained
-detector, each in Algorithm 1's "paper" and "robust" modes. Without ``--suite``: the perception sweep
-below on the standard courses.
+courses: no detector, true boxes at recall 0.5 / 0.9 / 1.0 and the trained detector, each in
+Algorithm 1's "paper" and "robust" modes, each with exact depth (the detector the only imperfect
+part) and with SGBM depth (the pipeline's; ``--depths`` picks). Without ``--suite``: the perception
+sweep below on the standard courses.
 
 Every setting flies the same seeded courses (seeds 0 .. courses - 1). The rows: the ground-truth
 detector with the exact depth; the detector's recall swept; the depth's disparity noise swept (with
@@ -172,18 +173,22 @@ def main() -> None:
 
 
 # ---------------------------------------------------------------------------------------------
-# The detector study (--suite): does the detector change the outcome? SGBM depth in every row.
+# The detector study (--suite): does the detector change the outcome? Each row with exact depth (the
+# detector the only imperfect part) and with SGBM depth (the pipeline's).
 
 ROOT = Path(__file__).resolve().parents[1]
 NO_DETECTOR = "no detector (recall 0)"
 TRAINED = "trained detector"
 STUDY_DETECTORS = (NO_DETECTOR, "true boxes, recall 0.5", "true boxes, recall 0.9", "true boxes, recall 1.0", TRAINED)
 STUDY_MODES = ("paper", "robust")
+STUDY_DEPTHS = ("exact", "SGBM")
 _MODELS: dict[str, object] = {}  # per worker process: the loaded ONNX detector
 
 
-def study_perception(detector: str, model: str | None) -> FlightPerception:
-    """The perception of one row: true boxes at a recall (0: none) or the exported model, with SGBM depth."""
+def study_perception(detector: str, model: str | None, depth: str = "SGBM") -> FlightPerception:
+    """The perception of one row: true boxes at a recall (0: none) or the exported model, with exact or
+    SGBM depth."""
+    source = TruthDepth() if depth == "exact" else SGBMDepth()
     if detector == TRAINED:
         if model is None:
             raise ValueError("the trained-detector row needs an ONNX model")
@@ -191,21 +196,22 @@ def study_perception(detector: str, model: str | None) -> FlightPerception:
             from uadlib.runtime import Detector  # onnxruntime loads only when the model flies
 
             _MODELS[model] = Detector(model, threads=1)
-        return FlightPerception(ImageDetector(_MODELS[model], TRAINED), SGBMDepth())  # type: ignore[arg-type]
+        return FlightPerception(ImageDetector(_MODELS[model], TRAINED), source)  # type: ignore[arg-type]
     recall = 0.0 if detector == NO_DETECTOR else float(detector.rsplit(" ", 1)[1])
-    return FlightPerception(TruthDetector(recall=recall), SGBMDepth())
+    return FlightPerception(TruthDetector(recall=recall), source)
 
 
-def fly_study(task: tuple[str, str, str, int, int, int, str | None]) -> dict:
-    """One flight of the study: (suite, detector, mode, seed, width, height, model) -> its JSON record."""
-    suite, detector, mode, seed, width, height, model = task
+def fly_study(task: tuple[str, str, str, str, int, int, int, str | None]) -> dict:
+    """One flight of the study: (suite, depth, detector, mode, seed, width, height, model) -> its JSON record."""
+    suite, depth, detector, mode, seed, width, height, model = task
     course = make_course(seed, suite=suite)
     config = FlightConfig(rig=StereoRig().scaled(width, height), seed=seed)
     planner = dataclasses.replace(drone_planner_config(config.limits), mode=mode)
     t0 = time.perf_counter()
-    result = simulate_flight(course, study_perception(detector, model), config, planner)
+    result = simulate_flight(course, study_perception(detector, model, depth), config, planner)
     return {
         "suite": suite,
+        "depth": depth,
         "detector": detector,
         "mode": mode,
         "width": width,
@@ -225,8 +231,12 @@ def course_digest(course) -> str:
     return hashlib.sha1(repr(course.obstacles).encode()).hexdigest()[:12]
 
 
+def _depth(r: dict) -> str:
+    return str(r.get("depth", "SGBM"))  # the records from before the exact-depth rows flew SGBM
+
+
 def _key(r: dict) -> tuple:
-    return (r["suite"], r["detector"], r["mode"], int(r["seed"]), int(r["width"]), int(r["height"]))
+    return (r["suite"], _depth(r), r["detector"], r["mode"], int(r["seed"]), int(r["width"]), int(r["height"]))
 
 
 def load_records(path: Path | None) -> list[dict]:
@@ -262,12 +272,20 @@ def study_model(model: str | None, width: int, height: int, export_dir: Path) ->
     return str(out)
 
 
-def study_rows(records: list[dict], suite: str) -> list[str]:
-    """Markdown rows (mode, detector) of one suite: goal / collision / stuck and the clearances."""
+def _flights(records: list[dict], suite: str, depth: str, mode: str, detector: str) -> list[dict]:
+    return [
+        r
+        for r in records
+        if r["suite"] == suite and _depth(r) == depth and r["mode"] == mode and r["detector"] == detector
+    ]
+
+
+def study_rows(records: list[dict], suite: str, depth: str) -> list[str]:
+    """Markdown rows (mode, detector) of one suite and depth: goal / collision / stuck and the clearances."""
     rows = []
     for mode in STUDY_MODES:
         for det in STUDY_DETECTORS:
-            rs = [r for r in records if r["suite"] == suite and r["mode"] == mode and r["detector"] == det]
+            rs = _flights(records, suite, depth, mode, det)
             if not rs:
                 continue
             n = len(rs)
@@ -286,22 +304,29 @@ def study_rows(records: list[dict], suite: str) -> list[str]:
     return rows
 
 
-STUDY_HEADER = (
-    "| mode | detector (SGBM depth) | flights | goal | collision | stuck | min clearance m (worst / median) "
-    "| avoid commands per flight | goals by family |\n|---|---|---|---|---|---|---|---|---|"
-)
+def study_header(depth: str) -> str:
+    return (
+        f"| mode | detector ({depth} depth) | flights | goal | collision | stuck "
+        "| min clearance m (worst / median) | avoid commands per flight | goals by family |\n"
+        "|---|---|---|---|---|---|---|---|---|"
+    )
 
 
-def study_gaps(records: list[dict], suite: str) -> list[str]:
-    """Per mode: goal rate with true boxes at recall 1.0 minus the rate with no detector, in points."""
+def study_gaps(records: list[dict], suite: str, depth: str) -> list[str]:
+    """Per mode: goal rate with true boxes at recall 1.0 minus the rate with no detector, in points, on
+    the course seeds both rows have flown."""
     out = []
     for mode in STUDY_MODES:
-        rate = {}
-        for det in (NO_DETECTOR, "true boxes, recall 1.0"):
-            rs = [r for r in records if r["suite"] == suite and r["mode"] == mode and r["detector"] == det]
-            rate[det] = 100.0 * sum(r["outcome"] == "goal" for r in rs) / len(rs) if rs else math.nan
-        gap = rate["true boxes, recall 1.0"] - rate[NO_DETECTOR]
-        out.append(f"{suite}, {mode} mode: goal rate with true boxes minus no detector = {_fmt(gap, 0)} points")
+        none = {int(r["seed"]): r for r in _flights(records, suite, depth, mode, NO_DETECTOR)}
+        boxes = {int(r["seed"]): r for r in _flights(records, suite, depth, mode, "true boxes, recall 1.0")}
+        seeds = sorted(set(none) & set(boxes))
+        if not seeds:
+            continue
+        rate = [100.0 * sum(rows[s]["outcome"] == "goal" for s in seeds) / len(seeds) for rows in (none, boxes)]
+        out.append(
+            f"{suite}, {depth} depth, {mode} mode: goal rate with true boxes minus no detector = "
+            f"{_fmt(rate[1] - rate[0], 0)} points ({len(seeds)} courses)"
+        )
     return out
 
 
@@ -315,6 +340,7 @@ def detector_study(argv: list[str] | None = None) -> None:
     ap.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
     ap.add_argument("--modes", nargs="+", choices=STUDY_MODES, default=list(STUDY_MODES))
     ap.add_argument("--detectors", nargs="+", choices=STUDY_DETECTORS, default=list(STUDY_DETECTORS))
+    ap.add_argument("--depths", nargs="+", choices=STUDY_DEPTHS, default=list(STUDY_DEPTHS))
     ap.add_argument(
         "--model",
         default=str(ROOT / "weights" / "uad-yolov8-flight.pt"),
@@ -331,8 +357,8 @@ def detector_study(argv: list[str] | None = None) -> None:
     suites = list(SUITES) if args.suite == "both" else [args.suite]
     model = study_model(args.model, args.width, args.height, args.export_dir) if TRAINED in args.detectors else None
     records = [r for r in load_records(args.out) if r.get("width") == args.width and r.get("height") == args.height]
-    # A record of a course drawn from another family than the suite gives that seed today (the suite's
-    # families changed since it was flown) is stale: it is flown again, and left out of the tables.
+    # A record of a course drawn otherwise than the suite draws that seed today (its family or config
+    # changed since it was flown) is stale: it is flown again, and left out of the tables.
     courses: dict[tuple[str, int], tuple[str, str]] = {}
     for r in records:
         key = (r["suite"], int(r["seed"]))
@@ -340,9 +366,9 @@ def detector_study(argv: list[str] | None = None) -> None:
             course = make_course(key[1], suite=key[0])
             courses[key] = (course.family, course_digest(course))
 
-    def current(r: dict) -> bool:
+    def current(r: dict) -> bool:  # a record without a fingerprint cannot show it is of today's course
         family, digest = courses[(r["suite"], int(r["seed"]))]
-        return r.get("family") == family and r.get("course", digest) == digest
+        return r.get("family") == family and r.get("course") == digest
 
     stale = [r for r in records if not current(r)]
     if stale:
@@ -351,12 +377,13 @@ def detector_study(argv: list[str] | None = None) -> None:
     done = {_key(r) for r in records}
     # Seed-major order: a cut-off run has every setting on its first seeds.
     tasks = [
-        (suite, det, mode, seed, args.width, args.height, model)
+        (suite, depth, det, mode, seed, args.width, args.height, model)
         for suite in suites
         for seed in range(args.courses)
+        for depth in args.depths
         for mode in args.modes
         for det in args.detectors
-        if (suite, det, mode, seed, args.width, args.height) not in done
+        if (suite, depth, det, mode, seed, args.width, args.height) not in done
     ]
     print(f"{len(tasks)} flights to fly ({len(done)} already in {args.out})", flush=True)
     t0 = time.perf_counter()
@@ -367,17 +394,22 @@ def detector_study(argv: list[str] | None = None) -> None:
             if sink is not None:
                 sink.write(json.dumps(record, default=float) + "\n")
                 sink.flush()
-            print(f"{record['suite']} {record['mode']} {record['detector']} seed {record['seed']}: "
+            print(f"{record['suite']} {record['depth']} {record['mode']} {record['detector']} seed {record['seed']}: "
                   f"{record['outcome']} ({record['wall_s']:.0f} s)", flush=True)  # fmt: skip
     finally:
         if sink is not None:
             sink.close()
     for suite in suites:
-        n = len({r["seed"] for r in records if r["suite"] == suite})
-        print(f"\n### The detector study, {suite} suite, {args.width} x {args.height} frames, {n} course seeds\n")
-        print(STUDY_HEADER)
-        print("\n".join(study_rows(records, suite)))
-        print("\n" + "\n".join(study_gaps(records, suite)))
+        for depth in STUDY_DEPTHS:
+            flown = [r for r in records if r["suite"] == suite and _depth(r) == depth]
+            if not flown:
+                continue
+            n = len({r["seed"] for r in flown})
+            print(f"\n### The detector study, {suite} suite, {depth} depth, {args.width} x {args.height} frames, "
+                  f"{n} course seeds\n")  # fmt: skip
+            print(study_header(depth))
+            print("\n".join(study_rows(records, suite, depth)))
+            print("\n" + "\n".join(study_gaps(records, suite, depth)))
     print(f"\nwall time {time.perf_counter() - t0:.0f} s ({args.jobs} process{'es' if args.jobs > 1 else ''})")
 
 

@@ -343,20 +343,20 @@ class CourseFamily:
     config: CourseConfig
 
 
-# "clutter": 18-24 round obstacles of the standard kinds on a 30 m path, in a band 4 m either side,
-# half of them within 1.5 m of the path, 1.4 m apart surface to surface (the drone's 0.6 m body fits
+# "clutter": 24-30 round obstacles of the standard kinds on a 30 m path, in a band 3.5 m either side,
+# 60 % of them within 1.2 m of the path, 1.4 m apart surface to surface (the drone's 0.6 m body fits
 # through every gap; a 1.6 m corridor clear for 10 m rarely exists). docs/flight.md ("The hard suite")
 # says why the centre depth alone fails there, and which families were tried and dropped.
 _CLUTTER = CourseConfig(
     length_m=30.0,
-    n_obstacles=(18, 24),
-    on_path_fraction=0.5,
-    near_path_m=1.5,
-    half_width_m=4.0,
+    n_obstacles=(24, 30),
+    on_path_fraction=0.6,
+    near_path_m=1.2,
+    half_width_m=3.5,
     wall_probability=0.0,
     min_gap_m=1.4,
     start_clear_m=6.0,
-    placement_tries=200,
+    placement_tries=400,
 )
 HARD_FAMILIES: tuple[CourseFamily, ...] = (CourseFamily("clutter", _CLUTTER),)
 
