@@ -353,9 +353,13 @@ def detector_study(argv: list[str] | None = None) -> None:
         default=None,
         help="JSON lines, one flight each, appended as flights finish; flights already there are skipped",
     )
+    ap.add_argument("--report", action="store_true", help="print the tables of --out, flying nothing")
     args = ap.parse_args(argv)  # fmt: skip
+    if args.report and args.out is None:
+        ap.error("--report needs --out, the file of flights to report")
     suites = list(SUITES) if args.suite == "both" else [args.suite]
-    model = study_model(args.model, args.width, args.height, args.export_dir) if TRAINED in args.detectors else None
+    wanted = TRAINED in args.detectors and not args.report
+    model = study_model(args.model, args.width, args.height, args.export_dir) if wanted else None
     records = [r for r in load_records(args.out) if r.get("width") == args.width and r.get("height") == args.height]
     # A record of a course drawn otherwise than the suite draws that seed today (its family or config
     # changed since it was flown) is stale: it is flown again, and left out of the tables.
@@ -375,11 +379,12 @@ def detector_study(argv: list[str] | None = None) -> None:
         print(f"{len(stale)} flights in {args.out} are of courses the suite no longer draws: flown again", flush=True)
         records = [r for r in records if current(r)]
     done = {_key(r) for r in records}
+    courses_flown = range(0 if args.report else args.courses)
     # Seed-major order: a cut-off run has every setting on its first seeds.
     tasks = [
         (suite, depth, det, mode, seed, args.width, args.height, model)
         for suite in suites
-        for seed in range(args.courses)
+        for seed in courses_flown
         for depth in args.depths
         for mode in args.modes
         for det in args.detectors

@@ -59,6 +59,31 @@ def test_folders_give_one_json_command_per_frame(model, stereo_dir, tmp_path, ca
     assert any("frames/s" in line for line in out)
 
 
+class _ClosedPipe:
+    """A stdout whose reader has gone (``uad-avoid ... | head`` after head exits)."""
+
+    def write(self, text):
+        raise BrokenPipeError(32, "Broken pipe")
+
+    def flush(self):
+        pass
+
+
+def test_a_closed_stdout_does_not_take_the_finished_run_with_it(model, stereo_dir, tmp_path, monkeypatch):
+    monkeypatch.setattr("sys.stdout", _ClosedPipe())
+    try:
+        main(
+            [str(stereo_dir / "left"), str(stereo_dir / "right"), "--model", str(model), "--calib",
+             str(stereo_dir / "calib.yaml"), "--project", str(tmp_path), "--name", "run", "--threads", "1",
+             "--quiet"]
+        )  # fmt: skip
+    except BrokenPipeError:
+        pass  # the report could not be printed; what matters is what stays on disk
+    run = tmp_path / "run"
+    assert len((run / "commands.jsonl").read_text().splitlines()) == 2
+    assert json.loads((run / "summary.json").read_text())["frames"] == 2
+
+
 def test_a_video_overlay_can_be_asked_for(model, stereo_dir, tmp_path, capsys):
     left, right = stereo_dir / "left" / "000000.png", stereo_dir / "right" / "000000.png"
     rc = main(

@@ -252,7 +252,9 @@ def _in_run_folder(args, settings, body, source: str) -> int:
     with RunFolder(args.project, args.name, exist_ok=args.exist_ok) as folder, named_errors(folder.path):
         _keep_settings(settings, folder.path)
         summary = body(folder.path)
-        return finish_frames_run(PROG, summary, format_summary(summary), folder.path, folder.created, source)
+    # reported once the run folder is released: a closed stdout (``| head``) cannot take a finished
+    # run's records with it
+    return finish_frames_run(PROG, summary, format_summary(summary), folder.path, folder.created, source)
 
 
 @guarded(PROG, "the records written so far are closed")

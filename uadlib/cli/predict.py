@@ -178,6 +178,8 @@ def _run(args, live) -> int:
             progress=not args.quiet,
             warn=warn,
         )
+        if summary.frames:
+            run.keep()  # predictions are on disk: a closed stdout (``| head``) cannot take them with it
         print(summary)
         if summary.frames == 0:
             run.discard()  # nothing was predicted: no run folder left behind
@@ -217,6 +219,8 @@ def _finish_live(args, detector, live, run, warn) -> int:
         max_frames=args.max_frames,
         warn=warn,
     )
+    if summary.frames:
+        run.keep()  # predictions are on disk: a closed stdout cannot take them with it
     print(summary)
     print(f"{stats['source']}: {stats['dropped']} frames dropped for newer ones, {stats['reconnects']} reconnects")
     if stats["interrupted"]:
