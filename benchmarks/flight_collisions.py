@@ -3,8 +3,8 @@
     python benchmarks/flight_collisions.py --suite hard --depth exact --detector "no detector (recall 0)"
     python benchmarks/flight_collisions.py --suite hard --depth exact --detector "true boxes, recall 1.0" --mode paper
 
-Flies the row's courses again (seeds 0 .. courses - 1; the flights are deterministic, so they are the
-study's flights) and prints, for every collision, the obstacle nearest the drone's body when it
+Flies the row's courses again (seeds 0 .. courses - 1, or ``--seeds``; the flights are deterministic,
+so they are the study's flights) and prints, for every collision, the obstacle nearest the drone's body when it
 happened, its bearing from the camera's axis (the camera sees ±24.5° at the study's rig), what the
 executor was flying (the preset path, an avoid leg, an escape leg after hover-and-rotate, a hover),
 the hover-and-rotate and avoid commands before it, and the command of the last frame; then a summary
@@ -59,6 +59,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--detector", choices=STUDY_DETECTORS, default=STUDY_DETECTORS[0])
     ap.add_argument("--mode", choices=STUDY_MODES, default="robust")
     ap.add_argument("--courses", type=int, default=50)
+    ap.add_argument("--seeds", type=int, nargs="+", default=None, help="only these course seeds (default: all)")
     ap.add_argument("--width", type=int, default=320)
     ap.add_argument("--height", type=int, default=240)
     ap.add_argument("--model", default=str(ROOT / "weights" / "uad-yolov8-flight.pt"))
@@ -70,7 +71,8 @@ def main(argv: list[str] | None = None) -> None:
     half_view = math.degrees(math.atan2(rig.cx, rig.fx))
     outcomes: Counter[str] = Counter()
     hits = []
-    for seed in range(args.courses):
+    seeds = args.seeds if args.seeds is not None else list(range(args.courses))
+    for seed in seeds:
         config = FlightConfig(rig=rig, seed=seed)
         planner = dataclasses.replace(drone_planner_config(config.limits), mode=args.mode)
         result = simulate_flight(make_course(seed, suite=args.suite), perception, config, planner)
@@ -88,7 +90,7 @@ def main(argv: list[str] | None = None) -> None:
     print(
         f"\n{args.suite} suite, {args.depth} depth, {args.mode} mode, {args.detector}: "
         + ", ".join(f"{k} {v}" for k, v in sorted(outcomes.items()))
-        + f" of {args.courses}; collisions with {dict(Counter(h['kind'] for h in hits))}; "
+        + f" of {len(seeds)}; collisions with {dict(Counter(h['kind'] for h in hits))}; "
         f"{in_view} with the obstacle in view (|bearing| <= {half_view:.1f}°), {len(hits) - in_view} beside or "
         f"behind; {sum(h['hover_rotate'] > 0 for h in hits)} after at least one hover_rotate"
     )
