@@ -29,6 +29,7 @@ from uadlib.ablate.plan import Settings, arm_config, differences, fingerprint
 from uadlib.ablate.recipe import Recipe, RecipeError
 from uadlib.ablate.stats import plateau_reached
 from uadlib.core.files import RunDirLocked, RunLock, write_json
+from uadlib.engine.config import epoch_budget
 from uadlib.engine.trainer import Trainer
 
 EpochCallback = Callable[[str, int, int, int, float], None]  # arm, seed, epochs done, epochs, seconds
@@ -243,7 +244,7 @@ def _can_train_on(done: dict[str, Any], cfg: dict[str, Any]) -> bool:
     """Whether a finished seed has epochs left: it stopped at its epoch budget (not at its plateau, not by
     ``patience``) and the recipe's ``extra_epochs`` now allow more. They only add epochs after the
     schedule's end, so training on gives what a run with them from the start gives."""
-    budget = int(cfg["epochs"]) + int(cfg.get("extra_epochs", 0))
+    budget = epoch_budget(cfg)
     return done.get("stopped") == "epochs" and int(done.get("epochs_trained", budget)) < budget
 
 
@@ -278,7 +279,7 @@ def training_record(run: Path, cfg: dict[str, Any]) -> dict[str, Any]:
     ``epochs`` and the ``extra_epochs`` after it), seconds."""
     stopped = read_json(run / PLATEAU_FILE)
     epochs = len(curve(run))
-    budget = int(cfg["epochs"]) + int(cfg.get("extra_epochs", 0))
+    budget = epoch_budget(cfg)
     return {
         "epochs_trained": epochs,
         "epochs_max": budget,

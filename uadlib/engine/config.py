@@ -242,6 +242,11 @@ RESUME_OVERRIDABLE = (
 )
 
 
+def epoch_budget(cfg: Mapping[str, Any]) -> int:
+    """The epochs a run trains at most: the schedule's ``epochs`` and the ``extra_epochs`` after it."""
+    return int(cfg["epochs"]) + int(cfg.get("extra_epochs", 0))
+
+
 def suggest(key: str, known: Iterable[str]) -> str:
     close = difflib.get_close_matches(str(key), list(known), n=3, cutoff=0.6)
     return f"; did you mean {' or '.join(repr(c) for c in close)}?" if close else ""

@@ -25,7 +25,7 @@ from uadlib.core.letterbox import round_to_stride
 from uadlib.core.log import LOGGER as LOG  # the run's messages (levels and handlers: uadlib.core.log)
 from uadlib.engine import checkpoints as ck
 from uadlib.engine.callbacks import Callback, CallbackError, Callbacks, epoch_info
-from uadlib.engine.config import RESUME_OVERRIDABLE, TrainConfigError, dump_config, resolve_config
+from uadlib.engine.config import RESUME_OVERRIDABLE, TrainConfigError, dump_config, epoch_budget, resolve_config
 from uadlib.engine.criterion import build_criterion
 from uadlib.engine.data_setup import (
     build_train_loader,
@@ -137,12 +137,7 @@ class Trainer:
         """A resumed run whose checkpoint is already at its last epoch: there is nothing left to train."""
         if self._resume is None:
             return False
-        return int(self._resume[0]["train_state"]["epoch"]) + 1 >= self.total_epochs
-
-    @property
-    def total_epochs(self) -> int:
-        """The epochs the run trains at most: the schedule's ``epochs`` and the ``extra_epochs`` after it."""
-        return int(self.cfg["epochs"]) + int(self.cfg.get("extra_epochs", 0))
+        return int(self._resume[0]["train_state"]["epoch"]) + 1 >= epoch_budget(self.cfg)
 
     # ------------------------------------------------------------------ building
     def setup(self) -> Trainer:
@@ -324,7 +319,7 @@ class Trainer:
         """Train (or continue) to ``epochs``; returns the run directory."""
         if self.finished:  # nothing to train; validating again would only repeat the last results
             if self.cfg["verbose"]:
-                epochs = self.total_epochs
+                epochs = epoch_budget(self.cfg)
                 LOG.info(f"{self._resume[1]} is complete ({epochs}/{epochs} epochs); nothing to resume")  # type: ignore[index]
             self.run_dir = self._resume[1]  # type: ignore[index]
             return self.run_dir
@@ -337,7 +332,7 @@ class Trainer:
                 self._log_start()
                 self._emit("on_train_start")
                 loop = self.epoch_loop()
-                for epoch in range(self.start_epoch, self.total_epochs):
+                for epoch in range(self.start_epoch, epoch_budget(self.cfg)):
                     t0 = time.perf_counter()
                     self._emit("on_epoch_start", epoch)
                     try:
@@ -438,7 +433,7 @@ class Trainer:
                     self._emit("on_checkpoint", last, epoch + 1)
                 info = epoch_info(
                     row,
-                    epochs=self.total_epochs,
+                    epochs=epoch_budget(self.cfg),
                     loss_names=self.loss_names,
                     seconds=time.perf_counter() - t0,
                     fitness=fitness,
@@ -546,9 +541,8 @@ class Trainer:
             f"world size {self._ctx.world_size}, batch {self.cfg['batch']} (nominal {self.cfg['nbs']}){threads}"
         )
         start = f"resuming at epoch {self.start_epoch + 1}" if self.start_epoch else "starting"
-        extra = self.cfg.get("extra_epochs", 0)
-        epochs = f"{self.cfg['epochs']} epochs" + (f" and up to {extra} more at the final rate" if extra else "")
-        LOG.info(f"{start}; {epochs}; results in {self.run_dir}")
+        extra = f" and up to {self.cfg['extra_epochs']} more at the final rate" if self.cfg["extra_epochs"] else ""
+        LOG.info(f"{start}; {self.cfg['epochs']} epochs{extra}; results in {self.run_dir}")
 
     def _print_epoch(self, epoch: int, losses: list[float], metrics: dict, seconds: float) -> None:
         if not self.cfg["verbose"]:
@@ -559,7 +553,7 @@ class Trainer:
                 f" | P {metrics['mp']:.3f} R {metrics['mr']:.3f} mAP50 {metrics['map50']:.4f} "
                 f"mAP50-95 {metrics['map50_95']:.4f}"
             )
-        LOG.info(f"epoch {epoch + 1}/{self.total_epochs}: {text} | {seconds:.1f} s")
+        LOG.info(f"epoch {epoch + 1}/{epoch_budget(self.cfg)}: {text} | {seconds:.1f} s")
 
     def _finish(self) -> None:
         if not self.main:
