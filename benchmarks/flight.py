@@ -201,14 +201,22 @@ def study_perception(detector: str, model: str | None, depth: str = "SGBM") -> F
     return FlightPerception(TruthDetector(recall=recall), source)
 
 
+def study_flight(
+    suite: str, depth: str, detector: str, mode: str, seed: int, width: int, height: int, model: str | None
+) -> FlightResult:
+    """One flight of the study: course ``seed`` of ``suite``, one row's perception, Algorithm 1 in ``mode``."""
+    config = FlightConfig(rig=StereoRig().scaled(width, height), seed=seed)
+    planner = dataclasses.replace(drone_planner_config(config.limits), mode=mode)
+    perception = study_perception(detector, model, depth)
+    return simulate_flight(make_course(seed, suite=suite), perception, config, planner)
+
+
 def fly_study(task: tuple[str, str, str, str, int, int, int, str | None]) -> dict:
     """One flight of the study: (suite, depth, detector, mode, seed, width, height, model) -> its JSON record."""
     suite, depth, detector, mode, seed, width, height, model = task
-    course = make_course(seed, suite=suite)
-    config = FlightConfig(rig=StereoRig().scaled(width, height), seed=seed)
-    planner = dataclasses.replace(drone_planner_config(config.limits), mode=mode)
     t0 = time.perf_counter()
-    result = simulate_flight(course, study_perception(detector, model, depth), config, planner)
+    result = study_flight(*task)
+    course = result.course
     return {
         "suite": suite,
         "depth": depth,

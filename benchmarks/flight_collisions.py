@@ -14,7 +14,6 @@ by obstacle kind and by whether the obstacle was in view.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import math
 import sys
 from collections import Counter
@@ -24,10 +23,10 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from flight import ROOT, STUDY_DEPTHS, STUDY_DETECTORS, STUDY_MODES, TRAINED, study_model, study_perception  # noqa: E402
+from flight import ROOT, STUDY_DEPTHS, STUDY_DETECTORS, STUDY_MODES, TRAINED, study_flight, study_model  # noqa: E402
 
-from uadlib.sim.flight.course import SUITES, make_course  # noqa: E402
-from uadlib.sim.flight.loop import FlightConfig, FlightResult, drone_planner_config, simulate_flight  # noqa: E402
+from uadlib.sim.flight.course import SUITES  # noqa: E402
+from uadlib.sim.flight.loop import FlightResult, wrap_angle  # noqa: E402
 from uadlib.worlds.obstacles import StereoRig  # noqa: E402
 
 FLYING = {"path": "on the preset path", "leg": "on an avoid leg", "escape": "on an escape leg", "hover": "hovering"}
@@ -40,11 +39,11 @@ def what_was_hit(result: FlightResult) -> dict:
     point = np.array([[x, altitude, z]])  # world (x, y up, z)
     obstacles = result.course.obstacles
     nearest = obstacles[int(np.argmin([float(ob.clearance(point).min()) for ob in obstacles]))]
-    bearing = math.degrees(math.atan2(nearest.x - x, nearest.z - z) - yaw)
+    bearing = math.degrees(wrap_angle(math.atan2(nearest.x - x, nearest.z - z) - yaw))
     actions = Counter(c.action for c in result.commands)
     return {
         "kind": nearest.kind,
-        "bearing_deg": (bearing + 180.0) % 360.0 - 180.0,
+        "bearing_deg": bearing,
         "executor": result.modes[-1],
         "hover_rotate": actions["hover_rotate"],
         "avoid": actions["avoid"],
@@ -66,16 +65,14 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--export-dir", type=Path, default=ROOT / "runs" / "flight-study")
     args = ap.parse_args(argv)
     model = study_model(args.model, args.width, args.height, args.export_dir) if args.detector == TRAINED else None
-    perception = study_perception(args.detector, model, args.depth)
     rig = StereoRig().scaled(args.width, args.height)
     half_view = math.degrees(math.atan2(rig.cx, rig.fx))
     outcomes: Counter[str] = Counter()
     hits = []
     seeds = args.seeds if args.seeds is not None else list(range(args.courses))
     for seed in seeds:
-        config = FlightConfig(rig=rig, seed=seed)
-        planner = dataclasses.replace(drone_planner_config(config.limits), mode=args.mode)
-        result = simulate_flight(make_course(seed, suite=args.suite), perception, config, planner)
+        row = (args.suite, args.depth, args.detector, args.mode, seed, args.width, args.height, model)
+        result = study_flight(*row)
         outcomes[result.outcome] += 1
         if result.outcome == "collision":
             hit = {"seed": seed, **what_was_hit(result)}

@@ -15,23 +15,26 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import sys
 from collections import Counter
 from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
 
-from uadlib.sim.flight.course import HARD_FAMILIES, CourseConfig, _draw_course
-from uadlib.sim.flight.loop import FlightConfig, drone_planner_config, simulate_flight
-from uadlib.sim.flight.perception import FlightPerception, SGBMDepth, TruthDepth, TruthDetector
-from uadlib.worlds.obstacles import StereoRig
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-_FIRST = CourseConfig(  # the hard suite's first clutter family
-    length_m=30.0,
+from flight import NO_DETECTOR, study_perception  # noqa: E402
+
+from uadlib.sim.flight.course import HARD_FAMILIES, CourseConfig, _draw_course  # noqa: E402
+from uadlib.sim.flight.loop import FlightConfig, drone_planner_config, simulate_flight  # noqa: E402
+from uadlib.worlds.obstacles import StereoRig  # noqa: E402
+
+# the hard suite's first clutter family: fewer obstacles, half of them near the path, in a wider band
+_FIRST = dataclasses.replace(
+    HARD_FAMILIES[0].config,
     n_obstacles=(18, 24),
     on_path_fraction=0.5,
     near_path_m=1.5,
     half_width_m=4.0,
-    wall_probability=0.0,
-    min_gap_m=1.4,
-    start_clear_m=6.0,
     placement_tries=200,
 )
 FAMILIES: dict[str, CourseConfig] = {
@@ -42,16 +45,17 @@ FAMILIES: dict[str, CourseConfig] = {
     "gap2": dataclasses.replace(_FIRST, min_gap_m=2.0, n_obstacles=(16, 22), placement_tries=400),
     "dense": HARD_FAMILIES[0].config,
 }
-ROWS = (("no detector", "robust", 0.0), ("true boxes", "paper", 1.0), ("true boxes", "robust", 1.0))
+BOXES = "true boxes, recall 1.0"
+ROWS = ((NO_DETECTOR, "robust"), (BOXES, "paper"), (BOXES, "robust"))  # (the study's detector row, mode)
 
 
-def fly(task: tuple[str, int, str, float, str]) -> tuple[str, int, str, float, str]:
-    family, seed, mode, recall, depth = task
+def fly(task: tuple[str, int, str, str, str]) -> tuple[str, str, str, str]:
+    family, seed, detector, mode, depth = task
     config = FlightConfig(rig=StereoRig().scaled(320, 240), seed=seed)
     planner = dataclasses.replace(drone_planner_config(config.limits), mode=mode)
-    perception = FlightPerception(TruthDetector(recall=recall), TruthDepth() if depth == "exact" else SGBMDepth())
+    perception = study_perception(detector, None, depth)
     result = simulate_flight(_draw_course(seed, FAMILIES[family]), perception, config, planner)
-    return family, seed, mode, recall, result.outcome
+    return family, detector, mode, result.outcome
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -61,15 +65,15 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--depth", choices=("exact", "SGBM"), default="exact")
     ap.add_argument("--jobs", type=int, default=2)
     args = ap.parse_args(argv)
-    tasks = [(f, s, m, r, args.depth) for f in args.families for s in range(args.courses) for _, m, r in ROWS]
-    goals: Counter[tuple[str, str, float]] = Counter()
+    tasks = [(f, s, d, m, args.depth) for f in args.families for s in range(args.courses) for d, m in ROWS]
+    goals: Counter[tuple[str, str, str]] = Counter()
     with ProcessPoolExecutor(args.jobs) as pool:
-        for family, _, mode, recall, outcome in pool.map(fly, tasks):
-            goals[(family, mode, recall)] += outcome == "goal"
+        for family, detector, mode, outcome in pool.map(fly, tasks):
+            goals[(family, detector, mode)] += outcome == "goal"
     n = args.courses
     print(f"{args.depth} depth, course seeds 0-{n - 1}: goals with no detector / true boxes (paper, robust)")
     for f in args.families:
-        none, paper, robust = (goals[(f, m, r)] for _, m, r in ROWS)
+        none, paper, robust = (goals[(f, d, m)] for d, m in ROWS)
         print(
             f"{f}: {none}/{n} / {paper}/{n}, {robust}/{n}; gaps {100 * (paper - none) / n:.0f} (paper) and "
             f"{100 * (robust - none) / n:.0f} (robust) points"

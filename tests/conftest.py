@@ -43,6 +43,23 @@ def one_thread():
     torch.set_num_threads(n)
 
 
+class _ClosedPipe:
+    """A stdout whose reader has gone (``uad-predict ... | head`` after head exits)."""
+
+    def write(self, text):
+        raise BrokenPipeError(32, "Broken pipe")
+
+    def flush(self):
+        pass
+
+
+@pytest.fixture
+def close_stdout(monkeypatch):
+    """A call that replaces sys.stdout by one whose every write raises BrokenPipeError, made inside the
+    test: pytest's output capture sets sys.stdout again between a fixture's setup and the test."""
+    return lambda: monkeypatch.setattr("sys.stdout", _ClosedPipe())
+
+
 def _reference_dir() -> Path | None:
     """Where the reference fixtures live: ``$UADLIB_REFERENCE_DIR``, else ``shared/reference`` beside the checkout."""
     explicit = os.environ.get("UADLIB_REFERENCE_DIR")

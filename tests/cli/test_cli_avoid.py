@@ -59,18 +59,8 @@ def test_folders_give_one_json_command_per_frame(model, stereo_dir, tmp_path, ca
     assert any("frames/s" in line for line in out)
 
 
-class _ClosedPipe:
-    """A stdout whose reader has gone (``uad-avoid ... | head`` after head exits)."""
-
-    def write(self, text):
-        raise BrokenPipeError(32, "Broken pipe")
-
-    def flush(self):
-        pass
-
-
-def test_a_closed_stdout_does_not_take_the_finished_run_with_it(model, stereo_dir, tmp_path, monkeypatch):
-    monkeypatch.setattr("sys.stdout", _ClosedPipe())
+def test_a_closed_stdout_does_not_take_the_finished_run_with_it(model, stereo_dir, tmp_path, close_stdout):
+    close_stdout()
     try:
         main(
             [str(stereo_dir / "left"), str(stereo_dir / "right"), "--model", str(model), "--calib",

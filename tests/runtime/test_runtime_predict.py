@@ -57,18 +57,8 @@ def test_folder_to_drawn_images_labels_and_json(capsys, source_dir, det_onnx, tm
         assert int(cls) in (0, 1, 2) and len(vals) == 4 and all(0 <= float(v) <= 1 for v in vals)
 
 
-class _ClosedPipe:
-    """A stdout whose reader has gone (``uad-predict ... | head`` after head exits)."""
-
-    def write(self, text):
-        raise BrokenPipeError(32, "Broken pipe")
-
-    def flush(self):
-        pass
-
-
-def test_a_closed_stdout_does_not_take_the_predictions_with_it(source_dir, det_onnx, tmp_path, monkeypatch):
-    monkeypatch.setattr("sys.stdout", _ClosedPipe())
+def test_a_closed_stdout_does_not_take_the_predictions_with_it(source_dir, det_onnx, tmp_path, close_stdout):
+    close_stdout()
     try:
         main([str(source_dir), "--model", str(det_onnx), "--project", str(tmp_path), "--save-json", "--quiet"])
     except BrokenPipeError:
