@@ -173,12 +173,10 @@ def ort_share(path: Path, op: str = "DeformConv", calls: int = 5) -> float:
 
 def ov_share(path: Path, node_type: str = "DeformableConvolution", calls: int = 5) -> float:
     """Fraction of OpenVINO's per-node time (fp32, one thread) in nodes of ``node_type``."""
-    import openvino as ov  # type: ignore[import-untyped,import-not-found,unused-ignore]
-
-    from uadlib.runtime.backends.openvino import compile_config
+    from uadlib.runtime.backends.openvino import compile_config, core
 
     config = {**compile_config(1, "fp32"), "PERF_COUNT": True}
-    compiled = ov.Core().compile_model(str(path), "CPU", config)
+    compiled = core().compile_model(str(path), "CPU", config)
     req = compiled.create_infer_request()
     x = np.random.default_rng(0).random(tuple(compiled.inputs[0].shape), dtype=np.float32)
     spent: dict[bool, float] = {True: 0.0, False: 0.0}

@@ -2,6 +2,8 @@
 path unchanged (onnxruntime fp32), OpenVINO matching onnxruntime at fp32, and the one-line refusals."""
 
 import shutil
+import subprocess
+import sys
 
 import numpy as np
 import onnx
@@ -149,6 +151,38 @@ def test_openvino_fp32_matches_onnxruntime(fixture, request, images):
             assert np.abs(g - w).max() / max(np.abs(w).max(), 1.0) <= 1e-4
     a, b = ort(images[0]), ov(images[0])
     assert len(a) > 0 and sorted(d.cls for d in a) == sorted(d.cls for d in b)  # NMS may order near-ties apart
+
+
+# Two OpenVINO detectors destroyed in the order they were made, then a signal that Python handles. Each
+# Core's CPU plugin used to leave the thread on the first one's alternate signal stack, already freed, so the
+# handler's frame could not be written and the process died of SIGSEGV (as after a PyTorch DataLoader's
+# SIGCHLD handler, on the next child process's exit).
+SIGNAL_AFTER_TWO_DETECTORS = """
+import gc, os, signal, sys
+import numpy as np
+from uadlib.runtime import Detector
+
+x = np.zeros((1, 3, 160, 160), np.float32)
+first = Detector(sys.argv[1], threads=1, backend="openvino")
+first.forward(x)
+second = Detector(sys.argv[1], threads=1, backend="openvino")
+second.forward(x)
+del first
+gc.collect()
+del second
+gc.collect()
+handled = []
+signal.signal(signal.SIGUSR1, lambda *_: handled.append(True))
+os.kill(os.getpid(), signal.SIGUSR1)
+print("handled" if handled else "not handled")
+"""
+
+
+@needs_openvino
+def test_signals_are_handled_after_openvino_detectors_are_gone(det_onnx):
+    cmd = [sys.executable, "-c", SIGNAL_AFTER_TWO_DETECTORS, str(det_onnx)]
+    run = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert (run.returncode, run.stdout.strip()) == (0, "handled"), run.stderr[-800:]
 
 
 @needs_openvino

@@ -28,6 +28,7 @@ from uadlib.export.verify import (
     relative_errors,
     run_onnx,
 )
+from uadlib.runtime.backends.openvino import core
 
 IR_TOLERANCE = {"fp32": 1e-4, "fp16": 1e-4}  # the IR against onnxruntime running the same file
 PROBE_SEED = 0  # the seed of export_detector's probe batch
@@ -78,7 +79,7 @@ def write_ir_metadata(path: str | os.PathLike, entries: dict) -> None:
     """Add or replace metadata entries of an IR (``.xml`` and ``.bin`` rewritten side by side)."""
     ov = _openvino()
     path = Path(path)
-    model = ov.Core().read_model(str(path))
+    model = core().read_model(str(path))
     _set_entries(model, entries)
     with tempfile.TemporaryDirectory(dir=path.parent, prefix=".uadlib-ir-") as tmp:
         staged = Path(tmp) / path.name

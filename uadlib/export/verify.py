@@ -97,23 +97,18 @@ def correlations(got: np.ndarray, want: np.ndarray, nc: int, end2end: bool = Fal
 
 
 def ort_session(path: str | os.PathLike, threads: int | None = None, spinning: bool = True):
-    """An onnxruntime CPU session (``threads`` intra-op threads; None: onnxruntime's default).
-
-    ``spinning=False`` stops the worker threads from busy-waiting after a run (fairer when other
-    work shares the cores, as in an interleaved benchmark).
+    """An onnxruntime CPU session, as the runtime opens one (:func:`uadlib.runtime.backends.onnxruntime.session`):
+    ``threads`` intra-op threads (None or 0: onnxruntime's default); ``spinning=False`` stops the worker
+    threads from busy-waiting after a run (fairer when other work shares the cores, as in an interleaved
+    benchmark). A file onnxruntime cannot load raises :class:`VerificationError`.
     """
-    import onnxruntime
+    from uadlib.runtime.backends.onnxruntime import session
+    from uadlib.runtime.errors import RuntimeInputError
 
-    opts = onnxruntime.SessionOptions()
-    if threads:
-        opts.intra_op_num_threads = int(threads)
-        opts.inter_op_num_threads = 1
-    if not spinning:
-        opts.add_session_config_entry("session.intra_op.allow_spinning", "0")
     try:
-        return onnxruntime.InferenceSession(str(path), opts, providers=["CPUExecutionProvider"])
-    except Exception as e:  # onnxruntime raises its own exception types
-        raise VerificationError(f"{path}: onnxruntime cannot load it ({type(e).__name__}: {e})") from None
+        return session(Path(path), threads or None, None, spinning)
+    except RuntimeInputError as e:
+        raise VerificationError(str(e)) from None
 
 
 def run_onnx(session, images: np.ndarray) -> np.ndarray:

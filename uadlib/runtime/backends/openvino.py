@@ -11,6 +11,7 @@ is what the compiled model reports, so a Detector can say which one ran.
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
 import numpy as np
@@ -43,14 +44,28 @@ def rt_metadata(model) -> dict[str, str]:
     return out
 
 
-def read_model(path: Path):
-    """``openvino.Core().read_model``; a one-line :class:`RuntimeInputError` for what cannot be read."""
+@functools.cache
+def core():
+    """The process's one ``openvino.Core``, which every uadlib caller shares.
+
+    OpenVINO's CPU plugin (2026.5) gives the thread that loads it an alternate signal stack of its own,
+    and when the plugin is destroyed it puts back the stack it found. Two plugins (one per ``Core``)
+    destroyed in the order they were made leave the thread on the first plugin's stack, already freed.
+    Python runs its signal handlers on the alternate stack, so the next signal Python handles on that
+    thread (Ctrl-C; the SIGCHLD of a PyTorch DataLoader when any child process exits) then kills the process
+    with SIGSEGV. With one Core the plugin is made once and kept until the process exits.
+    """
     import openvino as ov  # type: ignore[import-untyped,import-not-found,unused-ignore]
 
+    return ov.Core()
+
+
+def read_model(path: Path):
+    """``openvino.Core().read_model``; a one-line :class:`RuntimeInputError` for what cannot be read."""
     if path.suffix.lower() == ".xml" and not path.with_suffix(".bin").is_file():
         raise RuntimeInputError(f"{path}: the IR's weights {path.with_suffix('.bin').name} are missing beside it")
     try:
-        return ov.Core().read_model(str(path))
+        return core().read_model(str(path))
     except Exception as e:  # OpenVINO raises RuntimeError (and its own types) for foreign or broken files
         raise RuntimeInputError(f"{path}: not a model OpenVINO can read ({first_line(e)})") from None
 
@@ -87,7 +102,7 @@ class OpenVinoBackend:
         ]
         self.output_shape = _shape(model.outputs[0])
         try:
-            compiled = ov.Core().compile_model(model, "CPU", compile_config(threads, precision))
+            compiled = core().compile_model(model, "CPU", compile_config(threads, precision))
         except RuntimeInputError:
             raise
         except Exception as e:
