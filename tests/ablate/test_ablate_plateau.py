@@ -149,6 +149,31 @@ def test_a_seed_stopped_at_its_epochs_trains_on_when_extra_epochs_allow_more(tin
     assert [int(r["epoch"]) for r in _csv(seed / "results.csv")] == [1, 2, 3]
 
 
+@pytest.mark.slow  # a one-seed training of 2 epochs, then 1 more (about 5 s)
+def test_a_plateau_stop_todays_criterion_does_not_see_trains_on(tiny_data, tmp_path, monkeypatch):
+    from uadlib.ablate import arm as arm_module
+
+    spec = micro_recipe(tiny_data, ARMS[:1], plateau={"window": 2, "tolerance": 0.99})
+    spec["train"]["epochs"] = 3
+    recipe = write_recipe(tmp_path, spec)
+    # a stop at epoch 2 by a looser criterion (as earlier versions' curve-only one stopped at a dip)
+    loose = arm_module.plateau_epoch
+    monkeypatch.setattr(arm_module, "plateau_epoch", lambda run, p: 2 if len(arm_module.curve(run)) >= 2 else None)
+    results = run(recipe, project=tmp_path / "runs", printer=lambda s: None)
+    seed = results / "arms" / "a" / "seed0"
+    before = json.loads((seed / "eval.json").read_text())
+    assert before["stopped"] == "plateau" and before["epochs_trained"] == 2
+    monkeypatch.setattr(arm_module, "plateau_epoch", loose)
+    # today's criterion needs two windows of 2 epochs: not met by the 2 epochs trained, nor by 3
+    assert arm_module.plateau_epoch(seed, {"window": 2, "tolerance": 0.99, "metric": "mAP50"}) is None
+    run(recipe, project=tmp_path / "runs", printer=lambda s: None)
+    after = json.loads((seed / "eval.json").read_text())
+    assert after["fingerprint"] == before["fingerprint"]
+    assert after["stopped"] == "epochs" and after["epochs_trained"] == 3
+    assert [int(r["epoch"]) for r in _csv(seed / "results.csv")] == [1, 2, 3]
+    assert not (seed / "plateau.json").exists()
+
+
 def _parse(plateau):
     return parse_recipe({"arms": [{"name": "a"}], "plateau": plateau}, where="r.yaml").plateau
 

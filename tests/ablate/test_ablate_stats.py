@@ -1,10 +1,11 @@
 """The ablation's statistics against closed forms and a naive numerical reference."""
 
 import math
+import random
 
 import pytest
 
-from uadlib.ablate.stats import betainc, plateau_reached, t_two_sided_p, welch
+from uadlib.ablate.stats import betainc, plateau_at, plateau_reached, t_two_sided_p, welch
 
 
 def _t_tail_by_integration(t: float, df: float, steps: int = 20000) -> float:
@@ -87,3 +88,35 @@ def test_plateau_compares_the_last_window_with_the_one_before():
     assert not plateau_reached(flat[:5], window=3, tolerance=0.01)  # fewer than 2 windows
     assert plateau_reached([0.3, 0.305], window=1, tolerance=0.01)
     assert not plateau_reached([0.3, 0.32], window=1, tolerance=0.01)
+
+
+# A seed's validation mAP50 over 22 epochs (a UGDConv arm): still climbing, with two bad epochs at the end.
+DIP = [0.0, 0.0, 0.006, 0.006, 0.04, 0.042, 0.086, 0.142, 0.15, 0.139, 0.209, 0.206, 0.239, 0.2, 0.25, 0.285]
+DIP += [0.243, 0.291, 0.275, 0.295, 0.15, 0.182]
+
+
+def _first_plateau(values, window, tolerance):
+    """The reference: the first n where both the curve and its running maximum meet the window criterion."""
+    for n in range(1, len(values) + 1):
+        head = values[:n]
+        best = [max(head[: i + 1]) for i in range(n)]
+        if plateau_reached(head, window, tolerance) and plateau_reached(best, window, tolerance):
+            return n
+    return None
+
+
+def test_a_dip_is_not_a_plateau_but_a_flat_best_is():
+    assert plateau_reached(DIP, window=5, tolerance=0.01)  # the curve alone: 0.239 against 0.243
+    assert plateau_at(DIP, window=5, tolerance=0.01) is None  # the best so far rose 3.5 points
+    flat = DIP + [0.30, 0.294, 0.296, 0.298, 0.297, 0.295, 0.299, 0.296, 0.298, 0.297, 0.296]
+    n = plateau_at(flat, window=5, tolerance=0.01)
+    assert n == _first_plateau(flat, 5, 0.01) and n is not None and n > len(DIP)
+    assert plateau_reached(flat[:n], 5, 0.01)
+
+
+def test_plateau_at_matches_the_reference_on_random_curves():
+    rng = random.Random(0)
+    for _ in range(200):
+        values = [min(1.0, 0.05 * i**0.5 + rng.gauss(0, 0.02)) for i in range(rng.randint(2, 40))]
+        window, tolerance = rng.randint(1, 6), rng.choice([0.005, 0.01, 0.03])
+        assert plateau_at(values, window, tolerance) == _first_plateau(values, window, tolerance)

@@ -27,7 +27,7 @@ import torch
 
 from uadlib.ablate.plan import Settings, arm_config, differences, fingerprint
 from uadlib.ablate.recipe import Recipe, RecipeError
-from uadlib.ablate.stats import plateau_reached
+from uadlib.ablate.stats import plateau_at
 from uadlib.core.files import RunDirLocked, RunLock, write_json
 from uadlib.engine.config import epoch_budget
 from uadlib.engine.trainer import Trainer
@@ -75,13 +75,10 @@ def curve(run: Path, metric: str = "mAP50") -> list[tuple[int, float, float]]:
 
 
 def plateau_epoch(run: Path, plateau: dict[str, Any]) -> int | None:
-    """The epoch at which the run's curve first met the plateau criterion, None if it has not (yet)."""
+    """The epoch at which the run's curve first met the plateau criterion (:func:`plateau_at`), None if it
+    has not (yet)."""
     column = 1 if plateau["metric"] == "mAP50" else 2
-    values = [row[column] for row in curve(run)]
-    for n in range(2 * plateau["window"], len(values) + 1):
-        if plateau_reached(values[:n], plateau["window"], plateau["tolerance"]):
-            return n
-    return None
+    return plateau_at([row[column] for row in curve(run)], plateau["window"], plateau["tolerance"])
 
 
 def train_seconds(run: Path) -> float:
@@ -215,8 +212,9 @@ def run_seed(
     if meta is not None and meta.get("fingerprint") != digest:
         changed = "; ".join(differences(meta.get("config", {}), recorded)[:3]) or "the configuration"
         raise ArmChanged(f"{run} was trained with another configuration ({changed}); remove it or use another --name")
+    stale_stop = _stale_plateau(run, recipe.plateau)
     done = read_json(run / "eval.json")
-    if done is not None and done.get("fingerprint") == digest and not _can_train_on(done, cfg):
+    if done is not None and done.get("fingerprint") == digest and not (stale_stop or _can_train_on(done, cfg)):
         if done.get("protocol", "yolo") != recipe.protocol and _rank() == 0:  # trained: only the evaluation changes
             done = {"fingerprint": digest, "seed": seed, **evaluate(run, cfg, recipe.split, threads, recipe.protocol)}
             write_json(run / "eval.json", done)
@@ -226,7 +224,9 @@ def run_seed(
     runtime: dict[str, Any] = {"threads": threads} if threads else {}
     if device is not None:
         runtime["device"] = device
-    if not (run / PLATEAU_FILE).is_file():  # a seed that reached its plateau before a kill is not trained on
+    if stale_stop and _rank() == 0:
+        (run / PLATEAU_FILE).unlink()
+    if stale_stop or not (run / PLATEAU_FILE).is_file():  # a seed at its plateau before a kill is not trained on
         _train_seed(run, folder, cfg, recorded, digest, recipe.plateau, runtime, on_epoch, name, seed)
     if _rank() != 0:
         return None
@@ -246,6 +246,15 @@ def _can_train_on(done: dict[str, Any], cfg: dict[str, Any]) -> bool:
     schedule's end, so training on gives what a run with them from the start gives."""
     budget = epoch_budget(cfg)
     return done.get("stopped") == "epochs" and int(done.get("epochs_trained", budget)) < budget
+
+
+def _stale_plateau(run: Path, plateau: dict[str, Any] | None) -> bool:
+    """Whether the seed stopped at a plateau that today's criterion does not see in its curve (a stop made
+    by the curve-only criterion of earlier versions, at a dip): such a seed trains on from its last.pt,
+    exactly as a run that never stopped there."""
+    if plateau is None or not (run / PLATEAU_FILE).is_file():
+        return False
+    return plateau_epoch(run, plateau) is None
 
 
 def _train_seed(

@@ -7,6 +7,7 @@ regularized incomplete beta function evaluated here by its continued fraction (n
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -20,6 +21,22 @@ def plateau_reached(values: Sequence[float], window: int, tolerance: float) -> b
     last = values[-window:]
     before = values[-2 * window : -window]
     return abs(sum(last) / window - sum(before) / window) <= tolerance
+
+
+def plateau_at(values: Sequence[float], window: int, tolerance: float) -> int | None:
+    """The first count ``n`` of epochs after which ``values[:n]`` has plateaued, None if it has not: the
+    criterion of :func:`plateau_reached` holds for the curve and for its best-so-far (running maximum).
+
+    The curve alone reads a plateau into a dip: a curve still climbing whose last window falls back to
+    the mean of the one before for a bad epoch or two (0.29, 0.28, 0.30, 0.15, 0.18 after 0.24, 0.20,
+    0.25, 0.29, 0.24) meets it. The best-so-far, which is what a seed reports (its best checkpoint), rose
+    3.5 points between those windows; it flattens only once new bests stop coming.
+    """
+    best = list(itertools.accumulate(values, max))
+    for n in range(2 * window, len(values) + 1):
+        if plateau_reached(values[:n], window, tolerance) and plateau_reached(best[:n], window, tolerance):
+            return n
+    return None
 
 
 def _beta_fraction(a: float, b: float, x: float) -> float:
