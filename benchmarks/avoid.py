@@ -29,7 +29,8 @@ The pipelines, all on the same frames:
 - ``depth in regions, no spinning``: detection first, then SGBM only where the planner reads depth
   (``depth="regions"``: the centre region and the boxes' samples; the whole frame for "avoid" and
   "hover_rotate"), stages in turn, the detector not spinning (SGBM follows it at once): uad-avoid's
-  pipeline since it has these; and the same with 64 disparities, and grey with 64 disparities.
+  pipeline since it has these; and the same with grey matching, with 64 disparities, and grey with 64
+  disparities.
 
 Each frame also runs through the same settings' pipeline on the whole frame, stages in turn, to check
 that overlapping and depth in regions change nothing: the column "= whole frame in turn" counts the
@@ -142,6 +143,7 @@ def pipelines(onnx: Path, calib: StereoCalibration, threads: int) -> dict[str, A
         f"overlapped, detector {one}, grey, 64 disparities": make(grey_narrow, detector_threads=one),
         "sequential, no spinning": make(base, overlap=False, spinning=False),
         "depth in regions, no spinning (uad-avoid's)": make(base, overlap=False, depth="regions", spinning=False),
+        "depth in regions, no spinning, grey": make(grey, overlap=False, depth="regions", spinning=False),
         "depth in regions, no spinning, 64 disparities": make(narrow, overlap=False, depth="regions", spinning=False),
         "depth in regions, no spinning, grey, 64 disparities": make(
             grey_narrow, overlap=False, depth="regions", spinning=False

@@ -181,14 +181,14 @@ NO_DETECTOR = "no detector (recall 0)"
 TRAINED = "trained detector"
 STUDY_DETECTORS = (NO_DETECTOR, "true boxes, recall 0.5", "true boxes, recall 0.9", "true boxes, recall 1.0", TRAINED)
 STUDY_MODES = ("paper", "robust")
-STUDY_DEPTHS = ("exact", "SGBM")
+STUDY_DEPTHS = ("exact", "SGBM", "SGBM grey")  # "SGBM grey": uad-avoid's sgbm.grey lever
 _MODELS: dict[str, object] = {}  # per worker process: the loaded ONNX detector
 
 
 def study_perception(detector: str, model: str | None, depth: str = "SGBM") -> FlightPerception:
-    """The perception of one row: true boxes at a recall (0: none) or the exported model, with exact or
-    SGBM depth."""
-    source = TruthDepth() if depth == "exact" else SGBMDepth()
+    """The perception of one row: true boxes at a recall (0: none) or the exported model, with exact,
+    SGBM or grey-matched SGBM depth."""
+    source = TruthDepth() if depth == "exact" else SGBMDepth(grey=depth == "SGBM grey")
     if detector == TRAINED:
         if model is None:
             raise ValueError("the trained-detector row needs an ONNX model")
@@ -348,7 +348,7 @@ def detector_study(argv: list[str] | None = None) -> None:
     ap.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
     ap.add_argument("--modes", nargs="+", choices=STUDY_MODES, default=list(STUDY_MODES))
     ap.add_argument("--detectors", nargs="+", choices=STUDY_DETECTORS, default=list(STUDY_DETECTORS))
-    ap.add_argument("--depths", nargs="+", choices=STUDY_DEPTHS, default=list(STUDY_DEPTHS))
+    ap.add_argument("--depths", nargs="+", choices=STUDY_DEPTHS, default=["exact", "SGBM"])
     ap.add_argument(
         "--model",
         default=str(ROOT / "weights" / "uad-yolov8-flight.pt"),

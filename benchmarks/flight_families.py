@@ -24,7 +24,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from flight import NO_DETECTOR, study_perception  # noqa: E402
 
-from uadlib.sim.flight.course import HARD_FAMILIES, CourseConfig, _draw_course  # noqa: E402
+from uadlib.sim.flight.course import HARD_FAMILIES, CourseConfig, make_course  # noqa: E402
 from uadlib.sim.flight.loop import FlightConfig, drone_planner_config, simulate_flight  # noqa: E402
 from uadlib.worlds.obstacles import StereoRig  # noqa: E402
 
@@ -54,7 +54,7 @@ def fly(task: tuple[str, int, str, str, str]) -> tuple[str, str, str, str]:
     config = FlightConfig(rig=StereoRig().scaled(320, 240), seed=seed)
     planner = dataclasses.replace(drone_planner_config(config.limits), mode=mode)
     perception = study_perception(detector, None, depth)
-    result = simulate_flight(_draw_course(seed, FAMILIES[family]), perception, config, planner)
+    result = simulate_flight(make_course(seed, FAMILIES[family]), perception, config, planner)
     return family, detector, mode, result.outcome
 
 

@@ -107,7 +107,7 @@ def _first_plateau(values, window, tolerance):
 
 def test_a_dip_is_not_a_plateau_but_a_flat_best_is():
     assert plateau_reached(DIP, window=5, tolerance=0.01)  # the curve alone: 0.239 against 0.243
-    assert plateau_at(DIP, window=5, tolerance=0.01) is None  # the best so far rose 3.5 points
+    assert plateau_at(DIP, window=5, tolerance=0.01) is None  # the best so far rose 3.4 points
     flat = DIP + [0.30, 0.294, 0.296, 0.298, 0.297, 0.295, 0.299, 0.296, 0.298, 0.297, 0.296]
     n = plateau_at(flat, window=5, tolerance=0.01)
     assert n == _first_plateau(flat, 5, 0.01) and n is not None and n > len(DIP)

@@ -176,14 +176,14 @@ def test_grey_matching_keeps_table4s_bar_sweep(kind, distance):
     grey_check(kind, distance)
 
 
-def test_grey_matching_is_a_setting():
+def test_grey_matching_is_uad_avoids_default_with_the_one_channel_penalties():
     calib = rig_calibration(SMALL)
-    assert SGBMSettings().config(calib).grey is False
-    assert SGBMSettings(grey=True, p1=8, p2=32).config(calib) == dataclasses.replace(
-        default_sgbm(calib, channels=1), grey=True
-    )
+    assert SGBMSettings().config(calib) == dataclasses.replace(default_sgbm(calib, channels=1), grey=True)
+    colour = SGBMSettings(grey=False).config(calib)
+    assert colour == default_sgbm(calib) and (colour.p1, colour.p2, colour.grey) == (24, 96, False)
+    assert (SGBMSettings(p1=10, p2=40).config(calib).p1, SGBMSettings(p1=10, p2=40).config(calib).p2) == (10, 40)
     frame = render_stereo([pole(0.0, 3.0)], SMALL, POSE, seed=1)
-    grey = SGBMSettings(grey=True, p1=8, p2=32).config(calib)
+    grey = SGBMSettings().config(calib)
     # Grey matching of a colour pair is matching the pair converted to grey beforehand.
     to_grey = [cv2.cvtColor(im, cv2.COLOR_BGR2GRAY) for im in (frame.left, frame.right)]
     np.testing.assert_array_equal(compute_disparity(frame.left, frame.right, grey), compute_disparity(*to_grey, grey))

@@ -4,6 +4,8 @@ same settings; the run folder keeps a copy (config.yaml)."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import cv2
 import numpy as np
 import pytest
@@ -113,12 +115,14 @@ def test_a_bad_value_is_named_with_its_line(tmp_path, capsys, command, text, lin
     _one_line_at(err, path, line, key, problem)
 
 
-def test_the_default_sgbm_section_is_the_pipelines_default():
+def test_the_default_sgbm_section_is_the_pipelines_default_on_grey_images():
     from uadlib.avoid.pipeline import default_sgbm
     from uadlib.avoid.settings import SGBMSettings
 
     calibration = rig_calibration(RIG)
-    assert SGBMSettings().config(calibration) == default_sgbm(calibration)
+    grey = dataclasses.replace(default_sgbm(calibration, channels=1), grey=True)
+    assert SGBMSettings().config(calibration) == grey
+    assert SGBMSettings(grey=False).config(calibration) == default_sgbm(calibration)
     assert SGBMSettings(nearest_m=0.5).config(calibration).num_disparities > default_sgbm(calibration).num_disparities
 
 

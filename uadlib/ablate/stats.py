@@ -30,7 +30,7 @@ def plateau_at(values: Sequence[float], window: int, tolerance: float) -> int | 
     The curve alone reads a plateau into a dip: a curve still climbing whose last window falls back to
     the mean of the one before for a bad epoch or two (0.29, 0.28, 0.30, 0.15, 0.18 after 0.24, 0.20,
     0.25, 0.29, 0.24) meets it. The best-so-far, which is what a seed reports (its best checkpoint), rose
-    3.5 points between those windows; it flattens only once new bests stop coming.
+    3.4 points between those windows; it flattens only once new bests stop coming.
     """
     best = list(itertools.accumulate(values, max))
     for n in range(2 * window, len(values) + 1):

@@ -80,10 +80,13 @@ class DetectorSettings:
 
 @dataclass(frozen=True)
 class SGBMSettings:
-    """:class:`SGBMConfig` keys with the pipeline's defaults (:func:`uadlib.avoid.pipeline.default_sgbm`).
+    """uad-avoid's depth stage: the :class:`SGBMConfig` keys with the values of
+    :func:`uadlib.avoid.pipeline.default_sgbm`, matched on the grey images.
 
     ``num_disparities`` None takes the range that reaches ``nearest_m`` metres with the calibration;
-    ``grey: true`` matches the grey images (cheaper; set ``p1: 8``, ``p2: 32``, the one-channel penalties).
+    ``grey`` (default true) matches the grey images: a frame 1.17x faster than with colour on the main
+    job's flight, and no goal rate of the flight study lower (docs/avoid.md); ``p1`` / ``p2`` None take
+    8 and 32 per channel matched (8 / 32 grey, 24 / 96 colour: :func:`uadlib.avoid.pipeline.default_sgbm`'s).
     ``regions`` (default true) matches only where the planner reads depth
     (``AvoidancePipeline(depth="regions")``: the same commands at less SGBM time, docs/avoid.md); false
     matches the whole frame on every frame.
@@ -93,8 +96,8 @@ class SGBMSettings:
     num_disparities: int | None = None
     min_disparity: int = 0
     block_size: int = 5
-    p1: int | None = 24
-    p2: int | None = 96
+    p1: int | None = None
+    p2: int | None = None
     disp12_max_diff: int = 1
     pre_filter_cap: int = 63
     uniqueness_ratio: int = 10
@@ -102,7 +105,7 @@ class SGBMSettings:
     speckle_range: int = 2
     mode: str = "sgbm_3way"
     min_texture: float = 0.5
-    grey: bool = False
+    grey: bool = True
     regions: bool = True
 
     @property
@@ -122,7 +125,10 @@ class SGBMSettings:
             d_max = calibration.focal_px * calibration.baseline / self.nearest_m if calibration is not None else 63
             n = int(math.ceil((d_max + 1) / 16.0) * 16)
         values = {f.name: getattr(self, f.name) for f in dataclasses.fields(SGBMConfig)}
-        return SGBMConfig(**{**values, "num_disparities": n})
+        channels = 1 if self.grey else 3
+        p1 = self.p1 if self.p1 is not None else 8 * channels
+        p2 = self.p2 if self.p2 is not None else 32 * channels
+        return SGBMConfig(**{**values, "num_disparities": n, "p1": p1, "p2": p2})
 
 
 @dataclass(frozen=True)

@@ -196,10 +196,12 @@ class SGBMDepth:
     """SGBM on the rendered pair, exactly the vehicle pipeline's depth stage
     (:func:`uadlib.avoid.pipeline.stereo_depth`). ``sgbm`` None takes the pipeline's settings for the rig
     (:func:`uadlib.avoid.pipeline.default_sgbm`: range down to 1 m, textureless blocks unmatched);
-    ``min_texture`` overrides the texture threshold (0: plain SGBM, which matches the sky too)."""
+    ``min_texture`` overrides the texture threshold (0: plain SGBM, which matches the sky too);
+    ``grey`` matches the grey images with the one-channel penalties (uad-avoid's ``sgbm.grey: true``)."""
 
     sgbm: SGBMConfig | None = None
     min_texture: float | None = None
+    grey: bool = False
 
     needs_images = True
 
@@ -207,12 +209,19 @@ class SGBMDepth:
     def label(self) -> str:
         if self.min_texture is not None:
             return f"SGBM, texture >= {self.min_texture:g}" if self.min_texture else "SGBM, no texture mask"
-        return "SGBM" if self.sgbm is None else "SGBM (custom settings)"
+        if self.sgbm is not None:
+            return "SGBM (custom settings)"
+        return "SGBM, grey" if self.grey else "SGBM"
 
     def depth(self, frame: StereoFrame, rig: StereoRig, rng: np.random.Generator) -> np.ndarray:
         del rng  # SGBM is deterministic
         calibration = rig_calibration(rig)
-        config = self.sgbm or default_sgbm(calibration)
+        if self.sgbm is not None:
+            config = self.sgbm
+        elif self.grey:
+            config = dataclasses.replace(default_sgbm(calibration, channels=1), grey=True)
+        else:
+            config = default_sgbm(calibration)
         if self.min_texture is not None:
             config = dataclasses.replace(config, min_texture=self.min_texture)
         return stereo_depth(frame.left, frame.right, calibration, config)
