@@ -4,6 +4,7 @@ import csv
 import json
 
 import pytest
+import torch
 
 from uadlib.ablate import run
 from uadlib.ablate.recipe import RecipeError, parse_recipe
@@ -149,7 +150,7 @@ def test_a_seed_stopped_at_its_epochs_trains_on_when_extra_epochs_allow_more(tin
     assert [int(r["epoch"]) for r in _csv(seed / "results.csv")] == [1, 2, 3]
 
 
-@pytest.mark.slow  # a one-seed training of 2 epochs, then 1 more (about 5 s)
+@pytest.mark.slow  # a one-seed training of 2 epochs, then 1 more, and one of 3 straight (about 15 s)
 def test_a_plateau_stop_todays_criterion_does_not_see_trains_on(tiny_data, tmp_path, monkeypatch):
     from uadlib.ablate import arm as arm_module
 
@@ -172,6 +173,16 @@ def test_a_plateau_stop_todays_criterion_does_not_see_trains_on(tiny_data, tmp_p
     assert after["stopped"] == "epochs" and after["epochs_trained"] == 3
     assert [int(r["epoch"]) for r in _csv(seed / "results.csv")] == [1, 2, 3]
     assert not (seed / "plateau.json").exists()
+    # ... exactly as a seed that never stopped at epoch 2
+    straight = run(recipe, project=tmp_path / "straight", printer=lambda s: None) / "arms" / "a" / "seed0"
+    cols = ["metrics/mAP50", "metrics/mAP50-95", "train/box_loss"]
+    for col in cols:
+        got = [float(r[col]) for r in _csv(seed / "results.csv")]
+        assert got == pytest.approx([float(r[col]) for r in _csv(straight / "results.csv")], rel=1e-5, abs=1e-7)
+    a = torch.load(straight / "weights" / "last.pt", weights_only=True)["train_state"]["model"]
+    b = torch.load(seed / "weights" / "last.pt", weights_only=True)["train_state"]["model"]
+    for key in a:
+        torch.testing.assert_close(b[key], a[key], rtol=1e-6, atol=1e-7)
 
 
 def _parse(plateau):
