@@ -14,6 +14,7 @@ from uadlib.ablate import collect, parse_recipe
 from uadlib.ablate.emit import slurm_script, torchrun_script
 from uadlib.ablate.plan import Settings
 from uadlib.ablate.progress import Progress, duration
+from uadlib.ablate.stats import plateau_at, plateau_reached
 from uadlib.ablate.table import csv_text, markdown, mean_std, write_table
 from uadlib.core.files import RunLock
 
@@ -76,6 +77,30 @@ def test_rows_of_every_state(folder):
     assert rows["D"]["status"] == "pending" and "mAP50" not in rows["D"]
     with RunLock(folder / "arms" / "C"):  # held: the arm is really running
         assert {r["arm"]: r for r in collect(recipe, folder)}["C"]["status"] == "running"
+
+
+def _curve(path, values):
+    rows = ["epoch,metrics/mAP50,metrics/mAP50-95"] + [f"{i + 1},{v},{v / 2}" for i, v in enumerate(values)]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("\n".join(rows) + "\n")
+
+
+def test_a_plateau_stop_todays_criterion_does_not_see_is_not_counted_as_one(tmp_path):
+    """Seed 0 stopped at a dip (the curve's windows level, its best so far still rising), seed 1 on a flat
+    curve, seed 2 stopped at a dip and being trained on (its plateau.json removed): the arm is partial."""
+    dip, flat = [0.1, 0.2, 0.3, 0.2, 0.1, 0.4], [0.3] * 6
+    assert plateau_reached(dip, 2, 0.01) and plateau_at(dip, 2, 0.01) is None
+    arms = tmp_path / "arms"
+    for seed, values in ((0, dip), (1, flat), (2, dip)):
+        run = arms / "A" / f"seed{seed}"
+        _write(run / "eval.json", {**_metrics(0.3), "stopped": "plateau", "epochs_trained": 6, "train_s": 60.0})
+        _curve(run / "results.csv", values)
+        if seed < 2:
+            _write(run / "plateau.json", {"epoch": 6, "window": 2, "tolerance": 0.01, "metric": "mAP50"})
+    _write(arms / "A" / "status.json", {"state": "done", "error": ""})
+    spec = micro_recipe(tmp_path, ARMS[:1], seeds=[0, 1, 2], plateau={"window": 2, "tolerance": 0.01})
+    row = collect(parse_recipe(spec, where="r.yaml"), tmp_path)[0]
+    assert row["plateau"] == "1/3" and row["status"] == "partial" and row["seeds"] == "3/3"
 
 
 def test_markdown_and_csv(folder):

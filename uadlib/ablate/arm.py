@@ -212,7 +212,7 @@ def run_seed(
     if meta is not None and meta.get("fingerprint") != digest:
         changed = "; ".join(differences(meta.get("config", {}), recorded)[:3]) or "the configuration"
         raise ArmChanged(f"{run} was trained with another configuration ({changed}); remove it or use another --name")
-    stale_stop = _stale_plateau(run, recipe.plateau)
+    stale_stop = stale_plateau(run, recipe.plateau)
     done = read_json(run / "eval.json")
     if done is not None and done.get("fingerprint") == digest and not (stale_stop or _can_train_on(done, cfg)):
         if done.get("protocol", "yolo") != recipe.protocol and _rank() == 0:  # trained: only the evaluation changes
@@ -248,7 +248,7 @@ def _can_train_on(done: dict[str, Any], cfg: dict[str, Any]) -> bool:
     return done.get("stopped") == "epochs" and int(done.get("epochs_trained", budget)) < budget
 
 
-def _stale_plateau(run: Path, plateau: dict[str, Any] | None) -> bool:
+def stale_plateau(run: Path, plateau: dict[str, Any] | None) -> bool:
     """Whether the seed stopped at a plateau that today's criterion does not see in its curve (a stop made
     by the curve-only criterion of earlier versions, at a dip): such a seed trains on from its last.pt,
     exactly as a run that never stopped there."""
