@@ -14,8 +14,8 @@ from uadlib.ablate import collect, parse_recipe
 from uadlib.ablate.emit import slurm_script, torchrun_script
 from uadlib.ablate.plan import Settings
 from uadlib.ablate.progress import Progress, duration
-from uadlib.ablate.stats import plateau_at, plateau_reached
-from uadlib.ablate.table import csv_text, markdown, mean_std, write_table
+from uadlib.ablate.stats import plateau_at, plateau_reached, welch
+from uadlib.ablate.table import csv_text, markdown, mean_std, significance_lines, write_table
 from uadlib.core.files import RunLock
 
 from .conftest import micro_recipe
@@ -101,6 +101,26 @@ def test_a_plateau_stop_todays_criterion_does_not_see_is_not_counted_as_one(tmp_
     spec = micro_recipe(tmp_path, ARMS[:1], seeds=[0, 1, 2], plateau={"window": 2, "tolerance": 0.01})
     row = collect(parse_recipe(spec, where="r.yaml"), tmp_path)[0]
     assert row["plateau"] == "1/3" and row["status"] == "partial" and row["seeds"] == "3/3"
+
+
+def test_every_arm_is_compared_with_its_neighbour_and_with_the_first(tmp_path):
+    arms = tmp_path / "arms"
+    seeds = {"A": (0.50, 0.60), "B": (0.55, 0.65), "C": (0.70, 0.80)}
+    for name, values in seeds.items():
+        for seed, m50 in enumerate(values):
+            _write(arms / name / f"seed{seed}" / "eval.json", _metrics(m50))
+        _write(arms / name / "status.json", {"state": "done", "error": ""})
+    spec = micro_recipe(tmp_path, [{"name": n} for n in seeds], seeds=[0, 1])
+    rows = {r["arm"]: r for r in collect(parse_recipe(spec, where="r.yaml"), tmp_path)}
+    c = rows["C"]
+    assert (c["vs_prev_arm"], c["vs_first_arm"]) == ("B", "A")
+    assert c["vs_first"] == pytest.approx(welch(seeds["C"], seeds["A"]).diff)
+    assert c["vs_first_p"] == pytest.approx(welch(seeds["C"], seeds["A"]).p)
+    assert c["vs_prev_p"] == pytest.approx(welch(seeds["C"], seeds["B"]).p)
+    lines = significance_lines(list(rows.values()))
+    assert [line.split(":")[0] for line in lines] == ["B vs A", "C vs B", "C vs A"]  # B vs A said once
+    text = csv_text(parse_recipe(spec, where="r.yaml"), list(rows.values()))
+    assert "vs_first_p" in text.splitlines()[0]
 
 
 def test_markdown_and_csv(folder):

@@ -41,6 +41,7 @@ COLUMNS = {
     "epochs": "Epochs (mean/seed)",
     "train_min": "Train time (min/seed)",
     "vs_prev": "ΔmAP50 vs row above (Welch p)",
+    "vs_first": "ΔmAP50 vs first row (Welch p)",
 }
 PROFILE_DEFAULTS = {"gflops_imgsz": 640, "latency_imgsz": 640, "threads": 1, "runs": 20, "warmup": 3}
 QUICK_DEFAULTS = {"epochs": 2, "imgsz": 128}

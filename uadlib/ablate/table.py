@@ -84,26 +84,38 @@ def collect(recipe: Recipe, results: Path) -> list[dict[str, Any]]:
         row["profile"] = prof
         row["paper"] = dict(arm.paper)
         rows.append(row)
-    for above, row in zip(rows, rows[1:]):  # each arm against its neighbour above, over the seeds
-        test = welch(row["per_seed"], above["per_seed"])
-        if test is not None:
-            row.update(vs_prev=test.diff, vs_prev_t=test.t, vs_prev_df=test.df, vs_prev_p=test.p)
-            row["vs_arm"] = above["arm"]
+    for above, row in zip(rows, rows[1:]):  # each arm against its neighbour above, and against the first arm
+        _compare(row, above, "vs_prev")
+        _compare(row, rows[0], "vs_first")
     return rows
 
 
+COMPARISONS = ("vs_prev", "vs_first")
+
+
+def _compare(row: dict[str, Any], other: dict[str, Any], key: str) -> None:
+    """Welch's test of ``row``'s seeds against ``other``'s, as ``key`` (the difference), ``key_t``, ``key_df``,
+    ``key_p`` and ``key_arm`` (the other arm); nothing when either has fewer than two seeds."""
+    test = welch(row["per_seed"], other["per_seed"])
+    if test is not None:
+        row.update({key: test.diff, f"{key}_t": test.t, f"{key}_df": test.df, f"{key}_p": test.p})
+        row[f"{key}_arm"] = other["arm"]
+
+
 def significance_lines(rows: list[dict[str, Any]], alpha: float = 0.05) -> list[str]:
-    """One sentence per neighbouring pair of arms: the mAP50 difference and whether it exceeds the seeds' spread."""
+    """One sentence per neighbouring pair of arms, then per arm against the first one further down: the
+    mAP50 difference and whether it exceeds the seeds' spread."""
     out = []
-    for row in rows:
-        if "vs_prev" not in row:
-            continue
-        verdict = "beyond the seeds' spread" if row["vs_prev_p"] < alpha else "within the seeds' spread"
-        out.append(
-            f"{row['arm']} vs {row['vs_arm']}: {100 * row['vs_prev']:+.1f} mAP50 points, "
-            f"Welch t = {row['vs_prev_t']:.2f}, df = {row['vs_prev_df']:.1f}, p = {row['vs_prev_p']:.3f}: "
-            f"{verdict} (alpha {alpha})"
-        )
+    for key in COMPARISONS:
+        for row in rows:
+            if key not in row or (key == "vs_first" and row["vs_first_arm"] == row.get("vs_prev_arm")):
+                continue
+            verdict = "beyond the seeds' spread" if row[f"{key}_p"] < alpha else "within the seeds' spread"
+            out.append(
+                f"{row['arm']} vs {row[f'{key}_arm']}: {100 * row[key]:+.1f} mAP50 points, "
+                f"Welch t = {row[f'{key}_t']:.2f}, df = {row[f'{key}_df']:.1f}, p = {row[f'{key}_p']:.3f}: "
+                f"{verdict} (alpha {alpha})"
+            )
     return out
 
 
@@ -116,9 +128,9 @@ def _cell(row: dict[str, Any], key: str) -> str:
         digits = 3 if key == "F1" else 1
         text = f"{v * scale:.{digits}f}"
         return text + (f" ± {std * scale:.{digits}f}" if std is not None else "")
-    if key == "vs_prev":
-        star = "*" if row["vs_prev_p"] < 0.05 else ""
-        return f"{100 * v:+.1f}{star} (p {row['vs_prev_p']:.3f})"
+    if key in COMPARISONS:
+        star = "*" if row[f"{key}_p"] < 0.05 else ""
+        return f"{100 * v:+.1f}{star} (p {row[f'{key}_p']:.3f})"
     if key == "epochs":
         return f"{v:.1f}" + (f" ({row['plateau']} plateau)" if row.get("plateau") else "")
     if key == "params":
@@ -165,11 +177,11 @@ def markdown(recipe: Recipe, rows: list[dict[str, Any]], note: str = "") -> str:
     if prof:
         where = f"CPU latency: median of {recipe.profile['runs']} runs on {prof.get('cpu', 'CPU')}"
         lines += ["", f"{where}, batch 1. Metrics: mean ± sample std over seeds where there are several."]
-    if "vs_prev" in cols and any("vs_prev" in r for r in rows):
+    if any(c in cols and any(c in r for r in rows) for c in COMPARISONS):
         lines += [
             "",
-            "Δ: the row's mean mAP50 minus the row above's, in points; p: Welch's two-sided t-test over the seeds "
-            "(unequal variances, Welch-Satterthwaite degrees of freedom); * marks p < 0.05.",
+            "Δ: the row's mean mAP50 minus the row above's (or the first row's), in points; p: Welch's two-sided "
+            "t-test over the seeds (unequal variances, Welch-Satterthwaite degrees of freedom); * marks p < 0.05.",
         ]
     return "\n".join(lines) + "\n"
 
@@ -180,8 +192,8 @@ def csv_text(recipe: Recipe, rows: list[dict[str, Any]]) -> str:
     fields = ["arm"]
     for c in cols:
         fields += [c, f"{c}_std"] if c in METRICS else [c]
-        if c == "vs_prev":
-            fields += ["vs_prev_t", "vs_prev_df", "vs_prev_p"]
+        if c in COMPARISONS:
+            fields += [f"{c}_t", f"{c}_df", f"{c}_p"]
         if c == "epochs":
             fields += ["plateau"]
     papers = paper_keys(rows)
