@@ -126,7 +126,7 @@ def pipelines(onnx: Path, calib: StereoCalibration, threads: int) -> dict[str, A
     """The baseline and the levers, each with its own detector session."""
     base = default_sgbm(calib)
     narrow = dataclasses.replace(base, num_disparities=64)
-    grey = dataclasses.replace(default_sgbm(calib, channels=1), grey=True)
+    grey = default_sgbm(calib, grey=True)
     grey_narrow = dataclasses.replace(grey, num_disparities=64)
 
     def make(sgbm, overlap=True, detector_threads=threads, depth="full", spinning=True):

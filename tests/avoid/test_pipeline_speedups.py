@@ -157,7 +157,7 @@ def grey_check(kind: str, distance: float) -> None:
     }
     obstacles, pose = scenes[kind]
     frame = render_stereo(obstacles, FULL, pose, seed=int(distance))
-    grey = dataclasses.replace(default_sgbm(rig_calibration(FULL), channels=1), grey=True)
+    grey = default_sgbm(rig_calibration(FULL), grey=True)
     i = frame.kinds.index(kind)
     estimate = adaptive_distances(frame.boxes[i : i + 1], [kind], depth_of(frame, FULL, grey))[0]
     truth = float(frame.ranges[i])
@@ -178,7 +178,8 @@ def test_grey_matching_keeps_table4s_bar_sweep(kind, distance):
 
 def test_grey_matching_is_uad_avoids_default_with_the_one_channel_penalties():
     calib = rig_calibration(SMALL)
-    assert SGBMSettings().config(calib) == dataclasses.replace(default_sgbm(calib, channels=1), grey=True)
+    assert SGBMSettings().config(calib) == default_sgbm(calib, grey=True)
+    assert (default_sgbm(calib, grey=True).p1, default_sgbm(calib, grey=True).p2) == (8, 32)
     colour = SGBMSettings(grey=False).config(calib)
     assert colour == default_sgbm(calib) and (colour.p1, colour.p2, colour.grey) == (24, 96, False)
     assert (SGBMSettings(p1=10, p2=40).config(calib).p1, SGBMSettings(p1=10, p2=40).config(calib).p2) == (10, 40)

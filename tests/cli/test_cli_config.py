@@ -4,8 +4,6 @@ same settings; the run folder keeps a copy (config.yaml)."""
 
 from __future__ import annotations
 
-import dataclasses
-
 import cv2
 import numpy as np
 import pytest
@@ -120,7 +118,7 @@ def test_the_default_sgbm_section_is_the_pipelines_default_on_grey_images():
     from uadlib.avoid.settings import SGBMSettings
 
     calibration = rig_calibration(RIG)
-    grey = dataclasses.replace(default_sgbm(calibration, channels=1), grey=True)
+    grey = default_sgbm(calibration, grey=True)
     assert SGBMSettings().config(calibration) == grey
     assert SGBMSettings(grey=False).config(calibration) == default_sgbm(calibration)
     assert SGBMSettings(nearest_m=0.5).config(calibration).num_disparities > default_sgbm(calibration).num_disparities

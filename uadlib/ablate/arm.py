@@ -252,9 +252,13 @@ def stale_plateau(run: Path, plateau: dict[str, Any] | None) -> bool:
     """Whether the seed stopped at a plateau that today's criterion does not see in its curve (a stop made
     by the curve-only criterion of earlier versions, at a dip): such a seed trains on from its last.pt,
     exactly as a run that never stopped there."""
-    if plateau is None or not (run / PLATEAU_FILE).is_file():
-        return False
-    return plateau_epoch(run, plateau) is None
+    return plateau is not None and (run / PLATEAU_FILE).is_file() and plateau_epoch(run, plateau) is None
+
+
+def at_plateau(run: Path, plateau: dict[str, Any] | None) -> bool:
+    """Whether the seed stopped at a plateau today's criterion sees (not one being trained on after a
+    stale stop, whose plateau.json is gone)."""
+    return (run / PLATEAU_FILE).is_file() and (plateau is None or plateau_epoch(run, plateau) is not None)
 
 
 def _train_seed(

@@ -13,7 +13,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from uadlib.ablate.arm import PLATEAU_FILE, arm_dir, curve, read_json, stale_plateau
+from uadlib.ablate.arm import arm_dir, at_plateau, curve, read_json
 from uadlib.ablate.recipe import COLUMNS, Recipe
 from uadlib.ablate.stats import welch
 from uadlib.core.files import RunDirLocked, RunLock, atomic_write
@@ -53,11 +53,11 @@ def collect(recipe: Recipe, results: Path) -> list[dict[str, Any]]:
         for s in recipe.seeds:
             run = folder / f"seed{s}"
             e = read_json(run / "eval.json")
-            at_plateau = (run / PLATEAU_FILE).is_file() and not stale_plateau(run, recipe.plateau)
-            if e is not None and e.get("stopped") == "plateau" and not at_plateau:
+            if e is None:
+                continue
+            if e.get("stopped") == "plateau" and not at_plateau(run, recipe.plateau):
                 e, stale = {**e, "stopped": "stale plateau"}, stale + 1
-            if e is not None:
-                evals.append(e)
+            evals.append(e)
         status = _state(folder)
         state = status.get("state", "pending")
         if state == "done" and (len(evals) < len(recipe.seeds) or stale):

@@ -64,9 +64,17 @@ class FrameOutcome:
         return float(self.wall_ms if self.wall_ms is not None else sum(self.timings.values()))
 
 
-def default_sgbm(calibration: StereoCalibration, nearest_m: float = 1.0, channels: int = 3) -> SGBMConfig:
+def ranging_penalties(channels: int) -> tuple[int, int]:
+    """SGBM's smoothness penalties for ranging, P1 = 8·cn and P2 = 32·cn (why: :func:`default_sgbm`)."""
+    return 8 * channels, 32 * channels
+
+
+def default_sgbm(
+    calibration: StereoCalibration, nearest_m: float = 1.0, channels: int = 3, grey: bool = False
+) -> SGBMConfig:
     """SGBM settings for ranging: a disparity range that reaches ``nearest_m`` (f·B/Z rounded up to a
-    multiple of 16), smoothness penalties P1 = 8·cn, P2 = 32·cn, and no matches in textureless blocks.
+    multiple of 16), smoothness penalties P1 = 8·cn, P2 = 32·cn, and no matches in textureless blocks;
+    ``grey`` matches the grey images (``cn`` is then 1, whatever ``channels`` says).
 
     OpenCV's usual penalties (8·cn·b², 32·cn·b²) snap smooth surfaces to whole-pixel disparities, up to
     0.25 px off, which alone costs 3-4 % of range at 8-10 m with a 0.12 m baseline; the smaller ones
@@ -76,12 +84,14 @@ def default_sgbm(calibration: StereoCalibration, nearest_m: float = 1.0, channel
     levels per pixel are left unmatched.
     """
     d_max = calibration.focal_px * calibration.baseline / max(nearest_m, 1e-3)
+    p1, p2 = ranging_penalties(1 if grey else channels)
     return SGBMConfig(
         num_disparities=int(np.ceil((d_max + 1) / 16.0) * 16),
         block_size=5,
-        p1=8 * channels,
-        p2=32 * channels,
+        p1=p1,
+        p2=p2,
         min_texture=0.5,
+        grey=grey,
     )
 
 

@@ -21,6 +21,7 @@ import os
 from dataclasses import dataclass, field
 
 from uadlib.avoid.config import AvoidanceConfig
+from uadlib.avoid.pipeline import ranging_penalties
 from uadlib.core.settings import SettingsError, dump_settings, read_settings, replace_section
 from uadlib.runtime.backends import BACKENDS, PRECISIONS
 from uadlib.stereo.calibration import StereoCalibration
@@ -125,9 +126,8 @@ class SGBMSettings:
             d_max = calibration.focal_px * calibration.baseline / self.nearest_m if calibration is not None else 63
             n = int(math.ceil((d_max + 1) / 16.0) * 16)
         values = {f.name: getattr(self, f.name) for f in dataclasses.fields(SGBMConfig)}
-        channels = 1 if self.grey else 3
-        p1 = self.p1 if self.p1 is not None else 8 * channels
-        p2 = self.p2 if self.p2 is not None else 32 * channels
+        p1, p2 = ranging_penalties(1 if self.grey else 3)
+        p1, p2 = (p1 if self.p1 is None else self.p1), (p2 if self.p2 is None else self.p2)
         return SGBMConfig(**{**values, "num_disparities": n, "p1": p1, "p2": p2})
 
 

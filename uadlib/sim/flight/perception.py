@@ -216,12 +216,7 @@ class SGBMDepth:
     def depth(self, frame: StereoFrame, rig: StereoRig, rng: np.random.Generator) -> np.ndarray:
         del rng  # SGBM is deterministic
         calibration = rig_calibration(rig)
-        if self.sgbm is not None:
-            config = self.sgbm
-        elif self.grey:
-            config = dataclasses.replace(default_sgbm(calibration, channels=1), grey=True)
-        else:
-            config = default_sgbm(calibration)
+        config = self.sgbm or default_sgbm(calibration, grey=self.grey)
         if self.min_texture is not None:
             config = dataclasses.replace(config, min_texture=self.min_texture)
         return stereo_depth(frame.left, frame.right, calibration, config)
