@@ -150,12 +150,12 @@ def test_a_seed_stopped_at_its_epochs_trains_on_when_extra_epochs_allow_more(tin
     assert [int(r["epoch"]) for r in _csv(seed / "results.csv")] == [1, 2, 3]
 
 
-@pytest.mark.slow  # a one-seed training of 2 epochs, then 1 more, and one of 3 straight (about 15 s)
+@pytest.mark.slow  # a one-seed training of 2 epochs, then 1 more twice, and one of 4 straight (about 20 s)
 def test_a_plateau_stop_todays_criterion_does_not_see_trains_on(tiny_data, tmp_path, monkeypatch):
     from uadlib.ablate import arm as arm_module
 
     spec = micro_recipe(tiny_data, ARMS[:1], plateau={"window": 2, "tolerance": 0.99})
-    spec["train"]["epochs"] = 3
+    spec["train"]["epochs"] = 4
     recipe = write_recipe(tmp_path, spec)
     # a stop at epoch 2 by a looser criterion (as earlier versions' curve-only one stopped at a dip)
     loose = arm_module.plateau_epoch
@@ -165,14 +165,26 @@ def test_a_plateau_stop_todays_criterion_does_not_see_trains_on(tiny_data, tmp_p
     before = json.loads((seed / "eval.json").read_text())
     assert before["stopped"] == "plateau" and before["epochs_trained"] == 2
     monkeypatch.setattr(arm_module, "plateau_epoch", loose)
-    # today's criterion needs two windows of 2 epochs: not met by the 2 epochs trained, nor by 3
+    # today's criterion needs two windows of 2 epochs: not met by the 2 epochs trained
     assert arm_module.plateau_epoch(seed, {"window": 2, "tolerance": 0.99, "metric": "mAP50"}) is None
+    original = loop_module.EpochLoop.run
+
+    def killed_in_fourth_epoch(self, epoch):
+        if epoch == 3:
+            raise KeyboardInterrupt
+        return original(self, epoch)
+
+    monkeypatch.setattr(loop_module.EpochLoop, "run", killed_in_fourth_epoch)
+    with pytest.raises(KeyboardInterrupt):
+        run(recipe, project=tmp_path / "runs", printer=lambda s: None)
+    assert [int(r["epoch"]) for r in _csv(seed / "results.csv")] == [1, 2, 3]
+    monkeypatch.setattr(loop_module.EpochLoop, "run", original)
+    # the interrupted continuation goes on: the stopped seed's evaluation does not pass for it
     run(recipe, project=tmp_path / "runs", printer=lambda s: None)
     after = json.loads((seed / "eval.json").read_text())
     assert after["fingerprint"] == before["fingerprint"]
-    assert after["stopped"] == "epochs" and after["epochs_trained"] == 3
-    assert [int(r["epoch"]) for r in _csv(seed / "results.csv")] == [1, 2, 3]
-    assert not (seed / "plateau.json").exists()
+    assert after["epochs_trained"] == 4
+    assert [int(r["epoch"]) for r in _csv(seed / "results.csv")] == [1, 2, 3, 4]
     # ... exactly as a seed that never stopped at epoch 2
     straight = run(recipe, project=tmp_path / "straight", printer=lambda s: None) / "arms" / "a" / "seed0"
     cols = ["metrics/mAP50", "metrics/mAP50-95", "train/box_loss"]

@@ -214,7 +214,8 @@ def run_seed(
         raise ArmChanged(f"{run} was trained with another configuration ({changed}); remove it or use another --name")
     stale_stop = stale_plateau(run, recipe.plateau)
     done = read_json(run / "eval.json")
-    if done is not None and done.get("fingerprint") == digest and not (stale_stop or _can_train_on(done, cfg)):
+    current = done is not None and done.get("fingerprint") == digest and _describes(done, run)
+    if current and not (stale_stop or _can_train_on(done, cfg)):
         if done.get("protocol", "yolo") != recipe.protocol and _rank() == 0:  # trained: only the evaluation changes
             done = {"fingerprint": digest, "seed": seed, **evaluate(run, cfg, recipe.split, threads, recipe.protocol)}
             write_json(run / "eval.json", done)
@@ -224,7 +225,8 @@ def run_seed(
     runtime: dict[str, Any] = {"threads": threads} if threads else {}
     if device is not None:
         runtime["device"] = device
-    if stale_stop and _rank() == 0:
+    if stale_stop and _rank() == 0:  # the evaluation of the stopped seed goes first: it no longer describes it
+        (run / "eval.json").unlink(missing_ok=True)
         (run / PLATEAU_FILE).unlink()
     if stale_stop or not (run / PLATEAU_FILE).is_file():  # a seed at its plateau before a kill is not trained on
         _train_seed(run, folder, cfg, recorded, digest, recipe.plateau, runtime, on_epoch, name, seed)
@@ -238,6 +240,13 @@ def run_seed(
     }
     write_json(run / "eval.json", record)
     return record
+
+
+def _describes(done: dict[str, Any], run: Path) -> bool:
+    """Whether an eval record is of the seed as it stands: trained on since (a reopened stale stop
+    interrupted before its new evaluation), its curve is longer than the epochs the record counts."""
+    trained = done.get("epochs_trained")
+    return trained is None or int(trained) == len(curve(run))
 
 
 def _can_train_on(done: dict[str, Any], cfg: dict[str, Any]) -> bool:
