@@ -47,3 +47,18 @@ def write_recipe(folder: Path, recipe: dict, name: str = "micro.yaml") -> Path:
     path = folder / name
     path.write_text(yaml.safe_dump(recipe, sort_keys=False))
     return path
+
+
+def kill_in_epoch(monkeypatch, epoch: int) -> None:
+    """Make training raise KeyboardInterrupt as epoch ``epoch`` (0-based) starts, as a kill would; the
+    epochs before it are saved. ``monkeypatch.undo()`` (or the test's end) lifts it."""
+    from uadlib.engine import loop
+
+    original = loop.EpochLoop.run
+
+    def killed(self, n):
+        if n == epoch:
+            raise KeyboardInterrupt
+        return original(self, n)
+
+    monkeypatch.setattr(loop.EpochLoop, "run", killed)

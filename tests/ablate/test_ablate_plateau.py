@@ -10,7 +10,7 @@ from uadlib.ablate import run
 from uadlib.ablate.recipe import RecipeError, parse_recipe
 from uadlib.engine import loop as loop_module
 
-from .conftest import micro_recipe, write_recipe
+from .conftest import kill_in_epoch, micro_recipe, write_recipe
 
 ARMS = [{"name": "a", "model": "yolov8.yaml"}, {"name": "b", "model": "yolov8.yaml", "overrides": {"lr0": 0.02}}]
 # a window of one epoch and a tolerance no pair of mAP values can exceed here: flat after two epochs
@@ -167,18 +167,11 @@ def test_a_plateau_stop_todays_criterion_does_not_see_trains_on(tiny_data, tmp_p
     monkeypatch.setattr(arm_module, "plateau_epoch", loose)
     # today's criterion needs two windows of 2 epochs: not met by the 2 epochs trained
     assert arm_module.plateau_epoch(seed, {"window": 2, "tolerance": 0.99, "metric": "mAP50"}) is None
-    original = loop_module.EpochLoop.run
-
-    def killed_in_fourth_epoch(self, epoch):
-        if epoch == 3:
-            raise KeyboardInterrupt
-        return original(self, epoch)
-
-    monkeypatch.setattr(loop_module.EpochLoop, "run", killed_in_fourth_epoch)
+    kill_in_epoch(monkeypatch, 3)
     with pytest.raises(KeyboardInterrupt):
         run(recipe, project=tmp_path / "runs", printer=lambda s: None)
     assert [int(r["epoch"]) for r in _csv(seed / "results.csv")] == [1, 2, 3]
-    monkeypatch.setattr(loop_module.EpochLoop, "run", original)
+    monkeypatch.undo()
     # the interrupted continuation goes on: the stopped seed's evaluation does not pass for it
     run(recipe, project=tmp_path / "runs", printer=lambda s: None)
     after = json.loads((seed / "eval.json").read_text())

@@ -7,9 +7,8 @@ import pytest
 import yaml
 
 from uadlib.ablate import run
-from uadlib.engine import loop as loop_module
 
-from .conftest import micro_recipe, write_recipe
+from .conftest import kill_in_epoch, micro_recipe, write_recipe
 
 ARMS = [
     {"name": "base", "model": "yolov8.yaml", "paper": {"mAP50": 76.9}},
@@ -93,21 +92,14 @@ def test_interrupted_arm_continues_from_last_pt(tiny_data, tmp_path, monkeypatch
     spec = micro_recipe(tiny_data, ARMS[:1])
     spec["train"]["epochs"] = 2
     recipe = write_recipe(tmp_path, spec)
-    original = loop_module.EpochLoop.run
-
-    def stop_in_second_epoch(self, epoch):
-        if epoch == 1:
-            raise KeyboardInterrupt
-        return original(self, epoch)
-
-    monkeypatch.setattr(loop_module.EpochLoop, "run", stop_in_second_epoch)
+    kill_in_epoch(monkeypatch, 1)
     with pytest.raises(KeyboardInterrupt):
         run(recipe, project=tmp_path / "runs", printer=lambda s: None)
     results = tmp_path / "runs" / "micro"
     status = json.loads((results / "arms" / "base" / "status.json").read_text())
     assert status["state"] == "interrupted"  # said by the arm itself, not guessed from a free lock
     assert _table_after_report(recipe, results)["base"]["status"] == "interrupted"
-    monkeypatch.setattr(loop_module.EpochLoop, "run", original)
+    monkeypatch.undo()
     run(recipe, project=tmp_path / "runs", printer=lambda s: None)
     with open(results / "arms" / "base" / "seed0" / "results.csv", newline="") as f:
         assert [int(r["epoch"]) for r in csv.DictReader(f)] == [1, 2]  # epoch 1 kept, epoch 2 trained on top
