@@ -27,10 +27,10 @@ The pipelines, all on the same frames:
 - ``sequential, no spinning``: the baseline with onnxruntime's workers not busy-waiting after a run
   (``Detector(spinning=False)``);
 - ``depth in regions, no spinning``: detection first, then SGBM only where the planner reads depth
-  (``depth="regions"``: the centre region and the boxes' samples; the whole frame for "avoid" and
-  "hover_rotate"), stages in turn, the detector not spinning (SGBM follows it at once): uad-avoid's
-  pipeline since it has these; and the same with grey matching, with 64 disparities, and grey with 64
-  disparities.
+  (``depth="regions"``: the centre region and the boxes' samples; the whole frame for "avoid" and a
+  "hover_rotate" that starts a hover), stages in turn, the detector not spinning (SGBM follows it at
+  once), colour matching; and the same with grey matching (uad-avoid's default), with 64 disparities,
+  and grey with 64 disparities.
 
 Each frame also runs through the same settings' pipeline on the whole frame, stages in turn, to check
 that overlapping and depth in regions change nothing: the column "= whole frame in turn" counts the
@@ -142,8 +142,8 @@ def pipelines(onnx: Path, calib: StereoCalibration, threads: int) -> dict[str, A
         f"overlapped, detector {one}, grey SGBM": make(grey, detector_threads=one),
         f"overlapped, detector {one}, grey, 64 disparities": make(grey_narrow, detector_threads=one),
         "sequential, no spinning": make(base, overlap=False, spinning=False),
-        "depth in regions, no spinning (uad-avoid's)": make(base, overlap=False, depth="regions", spinning=False),
-        "depth in regions, no spinning, grey": make(grey, overlap=False, depth="regions", spinning=False),
+        "depth in regions, no spinning (colour)": make(base, overlap=False, depth="regions", spinning=False),
+        "depth in regions, no spinning, grey (uad-avoid's)": make(grey, overlap=False, depth="regions", spinning=False),
         "depth in regions, no spinning, 64 disparities": make(narrow, overlap=False, depth="regions", spinning=False),
         "depth in regions, no spinning, grey, 64 disparities": make(
             grey_narrow, overlap=False, depth="regions", spinning=False

@@ -39,10 +39,10 @@ def sequence():
     return frames, dets
 
 
-def run(sequence, depth: str):
+def run(sequence, depth: str, config: AvoidanceConfig | None = None):
     frames, dets = sequence
     calls = iter(dets)
-    pipeline = AvoidancePipeline(lambda image: next(calls), rig_calibration(SMALL), depth=depth)
+    pipeline = AvoidancePipeline(lambda image: next(calls), rig_calibration(SMALL), config, depth=depth)
     return [pipeline(f.left, f.right) for f in frames]
 
 
@@ -55,20 +55,42 @@ def test_depth_in_regions_decides_as_the_whole_frame(sequence):
     assert np.isfinite(regions[1].command.distances[0])  # the pole beside the path is ranged all the same
     for i in (0, 1):  # only the regions were matched: much of the frame is left out
         assert np.isnan(regions[i].depth).mean() > np.isnan(whole[i].depth).mean() + 0.15
-    # Manoeuvres (2, 3, 5) are decided again on the whole frame, and the frames after one (4, 6) start there.
-    for i in range(2, len(actions)):
+    # The avoid (3) and the hovers that start (2, 5) are decided again on the whole frame, and the frame
+    # after the avoid (4) starts there; the frame after a hover (6) matches its regions.
+    for i in range(2, 6):
         np.testing.assert_array_equal(regions[i].depth, whole[i].depth)
+    assert np.isnan(regions[6].depth).mean() > np.isnan(whole[6].depth).mean() + 0.15
 
 
-def test_the_frame_after_a_manoeuvre_starts_with_the_whole_frame(sequence, monkeypatch):
-    passes = []
+def _passes(monkeypatch) -> list[str]:
+    passes: list[str] = []
     real_whole, real_regions = pipeline_module.stereo_depth, pipeline_module.region_depth
     monkeypatch.setattr(pipeline_module, "stereo_depth", lambda *a: passes.append("whole") or real_whole(*a))
     monkeypatch.setattr(pipeline_module, "region_depth", lambda *a: passes.append("regions") or real_regions(*a))
+    return passes
+
+
+def test_the_frame_after_an_avoid_starts_with_the_whole_frame(sequence, monkeypatch):
+    passes = _passes(monkeypatch)
     run(sequence, "regions")
-    # continue, continue, hover (regions, then whole), avoid (starts whole), slow (starts whole: after the
-    # avoid), hover (regions, then whole), slow (starts whole)
-    assert passes == ["regions", "regions", "regions", "whole", "whole", "whole", "regions", "whole", "whole"]
+    # continue, continue, hover (regions, then whole: a hover starts), avoid (regions, then whole), slow
+    # (starts whole: after the avoid), hover (regions, then whole), slow (regions)
+    assert passes == ["regions"] * 3 + ["whole", "regions", "whole", "whole", "regions", "whole", "regions"]
+
+
+def test_a_hover_that_goes_on_matches_only_its_regions(monkeypatch):
+    # a hover starts (its turn side is read from the whole view), goes on for two frames, then ends
+    scenes = [[pole(0.0, 2.15, radius=0.15)], [pole(0.1, 2.2, radius=0.15)], [pole(-0.1, 2.1, radius=0.15)], []]
+    frames = [render_stereo(obstacles, SMALL, POSE, seed=i) for i, obstacles in enumerate(scenes)]
+    dets = [[Detection(b, 0.9, i, k) for i, (b, k) in enumerate(zip(f.boxes, f.kinds))] for f in frames]
+    whole = run((frames, dets), "full")
+    assert [o.command.action for o in whole] == ["hover_rotate"] * 3 + ["continue"]
+    passes = _passes(monkeypatch)
+    regions = run((frames, dets), "regions")
+    assert passes == ["regions", "whole", "regions", "regions", "regions"]
+    for a, b in zip(regions, whole):
+        assert repr(a.command) == repr(b.command)
+    np.testing.assert_array_equal(regions[0].depth, whole[0].depth)  # what the simulator's free side reads
 
 
 def test_the_regions_are_the_centre_and_algorithm_2s_samples(sequence):
@@ -150,3 +172,15 @@ def test_the_planner_config_reaches_the_regions():
     small = AvoidancePlanner(calib).depth_regions([], (240, 320))[0]
     big = AvoidancePlanner(calib, AvoidanceConfig(drone_width_m=1.5)).depth_regions([], (240, 320))[0]
     assert big[2] - big[0] > small[2] - small[0]
+
+
+def test_paper_modes_avoid_reads_only_the_regions(sequence, monkeypatch):
+    paper = AvoidanceConfig(mode="paper")
+    frames, dets = sequence
+    whole = run((frames[3:5], dets[3:5]), "full", paper)
+    assert [o.command.action for o in whole] == ["avoid", "slow"]
+    passes = _passes(monkeypatch)
+    regions = run((frames[3:5], dets[3:5]), "regions", paper)
+    assert passes == ["regions", "regions"]  # its free area is the area free of detections
+    for a, b in zip(regions, whole):
+        assert repr(a.command) == repr(b.command)

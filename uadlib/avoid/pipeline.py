@@ -31,10 +31,6 @@ from uadlib.stereo.rectification import rectification_maps, rectify_pair
 
 STAGES = ("rectify", "sgbm", "detect", "plan")
 DEPTH_MODES = ("full", "regions")
-# With depth="regions" these commands are decided again on the whole frame's depth: robust mode's
-# "avoid" reads the near depths of the whole frame for its safe area, and the hover's turn direction is
-# taken from the whole view (the simulator's free side).
-_WHOLE_FRAME_ACTIONS = ("avoid", "hover_rotate")
 
 
 @dataclass(frozen=True)
@@ -141,10 +137,11 @@ class AvoidancePipeline:
             other jobs loaded the machine: docs/avoid.md), so it is an option, not the default.
         depth: "full" (the default) matches the whole frame; "regions" detects first and matches only
             where the planner reads depth (:meth:`AvoidancePlanner.depth_regions`: the centre region and
-            the pixels Algorithm 2 samples in each box), NaN elsewhere; a command "avoid" or
-            "hover_rotate" is then decided again on the whole frame's depth, so those frames carry the
-            full map and the full-frame decision (and the frame after such a command starts with the whole
-            frame). Not with ``overlap`` (the regions need the detections).
+            the pixels Algorithm 2 samples in each box), NaN elsewhere; robust mode's "avoid" and a
+            "hover_rotate" that starts a hover are then decided again on the whole frame's depth, so
+            those frames carry the full map and the full-frame decision (and the frame after an avoid
+            starts with the whole frame); a hover that goes on reads no depth beyond the regions. Not
+            with ``overlap`` (the regions need the detections).
     """
 
     def __init__(
@@ -166,7 +163,8 @@ class AvoidancePipeline:
         self.sgbm = sgbm or default_sgbm(calibration)
         self.overlap = overlap
         self.depth_mode = depth
-        self._whole_next = False  # depth="regions": the last command read the whole frame
+        self._whole_next = False  # depth="regions": the last command was an avoid decided on the whole frame
+        self._last_action: str | None = None
         self._maps = None if _is_ideal(calibration) else rectification_maps(calibration)
         self._worker: ThreadPoolExecutor | None = None
         self._lock = threading.Lock()
@@ -204,8 +202,8 @@ class AvoidancePipeline:
         detections = self.detector(left)
         timings["detect"], t = _lap(t)
         timings["sgbm"] = timings["plan"] = 0.0
-        # Commands come in runs (a hover turns for many frames): after a frame that needed the whole
-        # frame, the next one starts there rather than matching its regions first.
+        # Avoids come in runs (a leg is replanned for several frames): after one, the next frame starts
+        # with the whole frame rather than matching its regions first.
         passes = ("whole",) if self._whole_next else ("regions", "whole")
         for which in passes:
             if which == "whole":
@@ -218,10 +216,24 @@ class AvoidancePipeline:
             plan_ms, t = _lap(t)
             timings["sgbm"] += sgbm_ms
             timings["plan"] += plan_ms
-            if command.action not in _WHOLE_FRAME_ACTIONS:
+            if not self._reads_whole_frame(command.action):
                 break
-        self._whole_next = command.action in _WHOLE_FRAME_ACTIONS
+        self._whole_next = command.action == "avoid" and self._reads_whole_frame("avoid")
+        self._last_action = command.action
         return FrameOutcome(command, detections, left, depth, timings)
+
+    def _reads_whole_frame(self, action: str) -> bool:
+        """Whether a command decided on the regions' depth must be decided again on the whole frame's.
+
+        Robust mode's avoid reads the near depths of the whole frame for its safe area (paper mode's
+        reads only the boxes). A hover that starts takes its turn direction from the whole view (the
+        simulator's free side); a hover that goes on reads no depth, and a hover decided on the regions
+        is the whole frame's decision too: fewer depths mark fewer cells occupied, so where the regions
+        leave no free area the whole frame leaves none, and the rest of the decision reads the regions.
+        """
+        if action == "avoid":
+            return self.planner.config.mode != "paper"
+        return action == "hover_rotate" and self._last_action != "hover_rotate"
 
     def _overlapped(
         self, left: np.ndarray, right: np.ndarray, timings: dict[str, float]

@@ -183,6 +183,23 @@ def test_hover_rotates_in_place_towards_the_free_side_until_clear():
     assert ex.mode == "path"
 
 
+def test_a_hover_reads_depth_only_when_it_starts():
+    # AvoidancePipeline(depth="regions") matches the whole frame for the frame that starts a hover only
+    depth = np.full((120, 160), 12.0)
+    depth[:, 80:] = 2.0
+    elsewhere = np.full((120, 160), np.nan)
+    elsewhere[:, :80] = 1.0  # what regions-only depth could hold: the other side looks blocked
+    runs = []
+    for later in (depth, elsewhere, None):
+        ex, s, states = _executor(), DroneState(0.5, 3.0, 2.5, 0.0), []
+        s = ex.step(s, Command("hover_rotate"), depth)
+        for _ in range(3):
+            s = ex.step(s, Command("hover_rotate"), later)
+            states.append((s.x, s.z, s.yaw))
+        runs.append(states)
+    assert runs[0] == runs[1] == runs[2] and runs[0][-1][2] == pytest.approx(-4 * YAW_STEP)
+
+
 def test_hover_accepts_slow_after_a_full_turn():
     ex = _executor()
     s = DroneState(0.0, 3.0, 2.5, 0.0)
