@@ -85,22 +85,26 @@ def _curve(path, values):
     path.write_text("\n".join(rows) + "\n")
 
 
-def test_a_plateau_stop_todays_criterion_does_not_see_is_not_counted_as_one(tmp_path):
+def test_only_seeds_whose_evaluation_stands_are_counted(tmp_path):
     """Seed 0 stopped at a dip (the curve's windows level, its best so far still rising), seed 1 on a flat
-    curve, seed 2 stopped at a dip and being trained on (its plateau.json removed): the arm is partial."""
+    curve, seed 2 stopped at a dip and being trained on (its plateau.json removed), seed 3 trained on
+    past the 4 epochs its evaluation counts: only seed 1 is a result, and the arm is partial."""
     dip, flat = [0.1, 0.2, 0.3, 0.2, 0.1, 0.4], [0.3] * 6
     assert plateau_reached(dip, 2, 0.01) and plateau_at(dip, 2, 0.01) is None
     arms = tmp_path / "arms"
-    for seed, values in ((0, dip), (1, flat), (2, dip)):
+    for seed, values in ((0, dip), (1, flat), (2, dip), (3, flat)):
         run = arms / "A" / f"seed{seed}"
-        _write(run / "eval.json", {**_metrics(0.3), "stopped": "plateau", "epochs_trained": 6, "train_s": 60.0})
+        stopped, epochs = ("epochs", 4) if seed == 3 else ("plateau", 6)
+        record = {**_metrics(0.1 + 0.1 * seed), "stopped": stopped, "epochs_trained": epochs, "train_s": 60.0}
+        _write(run / "eval.json", record)
         _curve(run / "results.csv", values)
         if seed < 2:
             _write(run / "plateau.json", {"epoch": 6, "window": 2, "tolerance": 0.01, "metric": "mAP50"})
     _write(arms / "A" / "status.json", {"state": "done", "error": ""})
-    spec = micro_recipe(tmp_path, ARMS[:1], seeds=[0, 1, 2], plateau={"window": 2, "tolerance": 0.01})
+    spec = micro_recipe(tmp_path, ARMS[:1], seeds=[0, 1, 2, 3], plateau={"window": 2, "tolerance": 0.01})
     row = collect(parse_recipe(spec, where="r.yaml"), tmp_path)[0]
-    assert row["plateau"] == "1/3" and row["status"] == "partial" and row["seeds"] == "3/3"
+    assert row["seeds"] == "1/4" and row["status"] == "partial" and row["plateau"] == "1/1"
+    assert row["per_seed"] == [pytest.approx(0.2)] and row["mAP50_std"] is None
 
 
 def test_every_arm_is_compared_with_its_neighbour_and_with_the_first(tmp_path):

@@ -214,7 +214,7 @@ def run_seed(
         raise ArmChanged(f"{run} was trained with another configuration ({changed}); remove it or use another --name")
     stale_stop = stale_plateau(run, recipe.plateau)
     done = read_json(run / "eval.json")
-    current = done is not None and done.get("fingerprint") == digest and _describes(done, run)
+    current = done is not None and done.get("fingerprint") == digest and describes(done, run)
     if current and not (stale_stop or _can_train_on(done, cfg)):
         if done.get("protocol", "yolo") != recipe.protocol and _rank() == 0:  # trained: only the evaluation changes
             done = {"fingerprint": digest, "seed": seed, **evaluate(run, cfg, recipe.split, threads, recipe.protocol)}
@@ -242,10 +242,10 @@ def run_seed(
     return record
 
 
-def _describes(done: dict[str, Any], run: Path) -> bool:
+def describes(record: dict[str, Any], run: Path) -> bool:
     """Whether an eval record is of the seed as it stands: trained on since (a reopened stale stop
     interrupted before its new evaluation), its curve is longer than the epochs the record counts."""
-    trained = done.get("epochs_trained")
+    trained = record.get("epochs_trained")
     return trained is None or int(trained) == len(curve(run))
 
 

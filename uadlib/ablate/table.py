@@ -13,7 +13,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from uadlib.ablate.arm import arm_dir, at_plateau, curve, read_json
+from uadlib.ablate.arm import arm_dir, at_plateau, curve, describes, read_json
 from uadlib.ablate.recipe import COLUMNS, Recipe
 from uadlib.ablate.stats import welch
 from uadlib.core.files import RunDirLocked, RunLock, atomic_write
@@ -49,18 +49,21 @@ def collect(recipe: Recipe, results: Path) -> list[dict[str, Any]]:
     for arm in recipe.arms:
         folder = arm_dir(results, arm.name)
         evals: list[dict[str, Any]] = []
-        stale = 0  # seeds stopped at a plateau today's criterion does not see: being or to be trained on
         for s in recipe.seeds:
             run = folder / f"seed{s}"
             e = read_json(run / "eval.json")
-            if e is None:
+            # Not a result: a seed trained on since its evaluation, or stopped at a plateau today's
+            # criterion does not see (it trains on at the next run).
+            if (
+                e is None
+                or not describes(e, run)
+                or (e.get("stopped") == "plateau" and not at_plateau(run, recipe.plateau))
+            ):
                 continue
-            if e.get("stopped") == "plateau" and not at_plateau(run, recipe.plateau):
-                e, stale = {**e, "stopped": "stale plateau"}, stale + 1
             evals.append(e)
         status = _state(folder)
         state = status.get("state", "pending")
-        if state == "done" and (len(evals) < len(recipe.seeds) or stale):
+        if state == "done" and len(evals) < len(recipe.seeds):
             state = "partial"
         row: dict[str, Any] = {
             "arm": arm.name,
