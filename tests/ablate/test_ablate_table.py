@@ -190,3 +190,13 @@ def test_scripts(tmp_path):
     (tmp_path / "t.sh").write_text(torch_script)
     subprocess.run(["bash", "-n", str(tmp_path / "t.sh")], check=True)
     assert "torchrun --standalone" in torch_script and "for ARM in A B C D" in torch_script
+
+
+def test_curves_plot_draws_a_panel_per_arm_with_curves(tmp_path):
+    pytest.importorskip("matplotlib")
+    from uadlib.ablate.plot import plot_curves
+
+    rising = [(e, 0.1 * e, 0.05 * e) for e in range(1, 6)]
+    out = plot_curves({"A": {0: rising, 1: rising[:3]}, "B": {0: rising}, "C": {0: []}}, tmp_path / "c.png")
+    assert out == tmp_path / "c.png" and out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert plot_curves({"A": {0: []}}, tmp_path / "none.png") is None and not (tmp_path / "none.png").exists()

@@ -214,8 +214,7 @@ def run_seed(
         raise ArmChanged(f"{run} was trained with another configuration ({changed}); remove it or use another --name")
     stale_stop = stale_plateau(run, recipe.plateau)
     done = read_json(run / "eval.json")
-    current = done is not None and done.get("fingerprint") == digest and describes(done, run)
-    if current and not (stale_stop or _can_train_on(done, cfg)):
+    if done is not None and _current(done, digest, run) and not (stale_stop or _can_train_on(done, cfg)):
         if done.get("protocol", "yolo") != recipe.protocol and _rank() == 0:  # trained: only the evaluation changes
             done = {"fingerprint": digest, "seed": seed, **evaluate(run, cfg, recipe.split, threads, recipe.protocol)}
             write_json(run / "eval.json", done)
@@ -240,6 +239,11 @@ def run_seed(
     }
     write_json(run / "eval.json", record)
     return record
+
+
+def _current(record: dict[str, Any], digest: str, run: Path) -> bool:
+    """Whether an eval record is of this configuration and of the seed as it stands."""
+    return record.get("fingerprint") == digest and describes(record, run)
 
 
 def describes(record: dict[str, Any], run: Path) -> bool:

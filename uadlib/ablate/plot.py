@@ -1,8 +1,10 @@
 """plot.png: mAP50 per arm with error bars (sample std over seeds) and the paper's figure where the
-recipe gives one, and mAP50 against parameters."""
+recipe gives one, and mAP50 against parameters; curves.png: every seed's validation curve, per arm."""
 
 from __future__ import annotations
 
+import math
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -55,4 +57,49 @@ def plot_table(rows: list[dict[str, Any]], out: Path, title: str = "") -> Path |
     fig.tight_layout()
     with atomic_write(out, "wb", fsync=False) as f:  # a --report beside running arms never sees half a PNG
         fig.savefig(f, format="png", dpi=110)
+    return out
+
+
+def plot_curves(
+    curves: Mapping[str, Mapping[int, Sequence[tuple[int, float, float]]]], out: Path, title: str = ""
+) -> Path | None:
+    """One panel per arm with each seed's validation mAP50 by epoch (``curves[arm][seed]`` holds
+    :func:`uadlib.ablate.arm.curve` rows) and its best so far dashed, on one shared scale; None without
+    matplotlib or any curve."""
+    arms = {name: seeds for name, seeds in curves.items() if any(len(c) for c in seeds.values())}
+    if not arms:
+        return None
+    mpl = matplotlib_api()
+    if mpl is None:
+        return None
+    Figure, FigureCanvasAgg = mpl
+    cols = min(len(arms), 3)
+    rows = math.ceil(len(arms) / cols)
+    fig = Figure(figsize=(3.6 * cols, 2.8 * rows))
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(rows, cols, sharex=True, sharey=True, squeeze=False).ravel()
+    colours = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown")
+    for ax, (name, seeds) in zip(axes, arms.items()):
+        for k, (seed, rows_) in enumerate(sorted(seeds.items())):
+            if not rows_:
+                continue
+            epochs = [e for e, _, _ in rows_]
+            values = [100 * m for _, m, _ in rows_]
+            best = [max(values[: i + 1]) for i in range(len(values))]
+            colour = colours[k % len(colours)]
+            ax.plot(epochs, values, color=colour, lw=1, label=f"seed {seed}")
+            ax.plot(epochs, best, color=colour, lw=1, ls="--", alpha=0.7)
+        ax.set_title(name, fontsize=10)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="lower right")
+    for ax in axes[len(arms) :]:
+        ax.set_visible(False)
+    for ax in axes[(rows - 1) * cols :]:
+        ax.set_xlabel("epoch")
+    for ax in axes[::cols]:
+        ax.set_ylabel("val mAP50 (%)")
+    fig.suptitle((title + ": " if title else "") + "validation curves (dashed: best so far)", fontsize=11)
+    fig.tight_layout()
+    with atomic_write(out, "wb", fsync=False) as f:
+        fig.savefig(f, format="png", dpi=100)
     return out

@@ -2,8 +2,9 @@
 
 The results folder holds ``ablate.json`` (the recipe and the way it is run, so that the pool's
 children and later ``--report`` calls read the same), ``arms/NAME/`` per arm (see
-:mod:`uadlib.ablate.arm`), ``table.md``, ``table.csv`` and ``plot.png``. Running a recipe again
-resumes it: finished seeds are reused, interrupted ones continue from their last.pt.
+:mod:`uadlib.ablate.arm`), ``table.md``, ``table.csv``, ``curves.csv``, ``plot.png`` and
+``curves.png``. Running a recipe again resumes it: finished seeds are reused, interrupted ones
+continue from their last.pt.
 """
 
 from __future__ import annotations
@@ -164,6 +165,7 @@ def run(
     printer(
         f"uad-ablate: table in {paths['md']} and {paths['csv']}"
         + (f", plot {paths['plot']}" if "plot" in paths else "")
+        + (f", curves {paths['curves_plot']}" if "curves_plot" in paths else "")
     )
     for line in significance_lines(collect(recipe, results)):
         printer(f"uad-ablate: {line}")

@@ -212,8 +212,9 @@ def csv_text(recipe: Recipe, rows: list[dict[str, Any]]) -> str:
 
 
 def write_table(recipe: Recipe, results: Path, note: str = "") -> dict[str, Path]:
-    """Write table.md, table.csv and plot.png (when matplotlib is there) into ``results``; returns their paths."""
-    from uadlib.ablate.plot import plot_table
+    """Write table.md, table.csv, curves.csv, and plot.png and curves.png (when matplotlib is there) into
+    ``results``; returns their paths."""
+    from uadlib.ablate.plot import plot_curves, plot_table
 
     rows = collect(recipe, results)
     paths = {"md": results / "table.md", "csv": results / "table.csv", "curves": results / "curves.csv"}
@@ -224,6 +225,13 @@ def write_table(recipe: Recipe, results: Path, note: str = "") -> dict[str, Path
     plot = plot_table(rows, results / "plot.png", recipe.title)
     if plot is not None:
         paths["plot"] = plot
+    per_arm = {
+        arm.name: {seed: curve(arm_dir(results, arm.name) / f"seed{seed}") for seed in recipe.seeds}
+        for arm in recipe.arms
+    }
+    plot = plot_curves(per_arm, results / "curves.png", recipe.title)
+    if plot is not None:
+        paths["curves_plot"] = plot
     return paths
 
 
