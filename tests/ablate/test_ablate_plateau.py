@@ -2,6 +2,7 @@
 
 import csv
 import json
+import os
 
 import pytest
 import torch
@@ -53,6 +54,8 @@ def test_the_table_records_epochs_plateau_and_time(flat):
     rows = {r["arm"]: r for r in _csv(results / "table.csv")}
     assert float(rows["a"]["epochs"]) == 2.0 and rows["a"]["plateau"] == "2/2"
     assert float(rows["a"]["train_min"]) > 0
+    # CPU time leaves out what the process did not run for: at most the wall time on every core
+    assert 0 < float(rows["a"]["train_cpu_min"]) <= 1.05 * (os.cpu_count() or 1) * float(rows["a"]["train_min"])
     assert "plateau" in (results / "table.md").read_text()
 
 

@@ -60,7 +60,9 @@ def test_run_directory_and_checkpoints(data, tmp_path):
         "lr/pg0",
         "lr/pg2",
         "time",
+        "time/cpu",
     } <= set(log[0])
+    assert all(0 < float(r["time/cpu"]) for r in log)
     ckpt = torch.load(run / "weights" / "last.pt", weights_only=True)  # plain data only
     st = ckpt["train_state"]
     assert ckpt["epoch"] == 1 and st["epoch"] == 1 and st["cfg"]["epochs"] == 2

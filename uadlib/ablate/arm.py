@@ -81,13 +81,17 @@ def plateau_epoch(run: Path, plateau: dict[str, Any]) -> int | None:
     return plateau_at([row[column] for row in curve(run)], plateau["window"], plateau["tolerance"])
 
 
-def train_seconds(run: Path) -> float:
-    """The wall-clock seconds of a run's epochs (training and validation), from its results.csv."""
+def train_seconds(run: Path, column: str = "time") -> float | None:
+    """The seconds of a run's epochs (training and validation) from its results.csv: wall-clock
+    (``time``) or the training process's CPU time (``time/cpu``, which pauses and other jobs on the
+    machine leave out; logged by newer versions: None when an epoch lacks it)."""
     try:
         rows = list(csv.DictReader((run / "results.csv").open(encoding="utf-8")))
     except FileNotFoundError:
         return 0.0
-    return float(sum(float(r.get("time") or 0.0) for r in rows))
+    if column != "time" and not all(r.get(column) for r in rows):
+        return None
+    return float(sum(float(r.get(column) or 0.0) for r in rows))
 
 
 def read_json(path: Path) -> dict | None:
@@ -302,7 +306,7 @@ def _train_seed(
 
 def training_record(run: Path, cfg: dict[str, Any]) -> dict[str, Any]:
     """How long a seed trained: epochs run, why it stopped (the plateau or the epoch budget: the schedule's
-    ``epochs`` and the ``extra_epochs`` after it), seconds."""
+    ``epochs`` and the ``extra_epochs`` after it), wall-clock seconds and, where logged, CPU seconds."""
     stopped = read_json(run / PLATEAU_FILE)
     epochs = len(curve(run))
     budget = epoch_budget(cfg)
@@ -310,7 +314,8 @@ def training_record(run: Path, cfg: dict[str, Any]) -> dict[str, Any]:
         "epochs_trained": epochs,
         "epochs_max": budget,
         "stopped": "plateau" if stopped is not None else ("epochs" if epochs >= budget else "early"),
-        "train_s": round(train_seconds(run), 1),
+        "train_s": round(train_seconds(run) or 0.0, 1),
+        **({"train_cpu_s": round(cpu, 1)} if (cpu := train_seconds(run, "time/cpu")) is not None else {}),
     }
 
 

@@ -40,6 +40,7 @@ COLUMNS = {
     "gpu_fps": "GPU FPS",
     "epochs": "Epochs (mean/seed)",
     "train_min": "Train time (min/seed)",
+    "train_cpu_min": "Train CPU time (min/seed)",
     "vs_prev": "ΔmAP50 vs row above (Welch p)",
     "vs_first": "ΔmAP50 vs first row (Welch p)",
 }

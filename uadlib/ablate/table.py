@@ -79,6 +79,8 @@ def collect(recipe: Recipe, results: Path) -> list[dict[str, Any]]:
         if trained:
             row["epochs"] = mean_std([float(e["epochs_trained"]) for e in trained])[0]
             row["train_min"] = mean_std([float(e["train_s"]) / 60 for e in trained])[0]
+            if all("train_cpu_s" in e for e in trained):
+                row["train_cpu_min"] = mean_std([float(e["train_cpu_s"]) / 60 for e in trained])[0]
             row["plateau"] = f"{sum(e.get('stopped') == 'plateau' for e in trained)}/{len(trained)}"
         prof: dict[str, Any] = read_json(folder / "profile.json") or {}
         for key in ("params", "size_mb", "gflops", "gflops_conv", "cpu_ms", "cpu_fps", "gpu_fps"):

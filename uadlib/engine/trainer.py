@@ -184,12 +184,8 @@ class Trainer:
             else None
         )
         self._build_optimisation()
-        if (
-            cfg["close_mosaic"] >= cfg["epochs"]
-            and (cfg["mosaic"] or cfg["mixup"])
-            and self._resume is None
-            and self.main
-        ):
+        mixed = cfg["mosaic"] or cfg["mixup"]
+        if cfg["close_mosaic"] >= cfg["epochs"] and mixed and self._resume is None and self.main:
             warnings.warn(
                 f"key 'close_mosaic': {cfg['close_mosaic']} >= epochs {cfg['epochs']}: mosaic and mixup "
                 "are off for the whole run",
@@ -333,7 +329,7 @@ class Trainer:
                 self._emit("on_train_start")
                 loop = self.epoch_loop()
                 for epoch in range(self.start_epoch, epoch_budget(self.cfg)):
-                    t0 = time.perf_counter()
+                    t0, self._cpu0 = time.perf_counter(), time.process_time()  # wall, and this process's CPU
                     self._emit("on_epoch_start", epoch)
                     try:
                         losses = loop.run(epoch)
@@ -415,6 +411,7 @@ class Trainer:
             row = {
                 "epoch": epoch + 1,
                 "time": round(seconds, 3),
+                "time/cpu": round(time.process_time() - self._cpu0, 3),
                 "time/train": round(train_s, 3),
                 "speed/train_images_per_s": round(images / max(train_s, 1e-9), 2),
                 **{f"train/{n}": v for n, v in zip(self.loss_names, losses)},
