@@ -2,8 +2,9 @@
 # the four UAD classes, rendered by the same ray caster as the closed-loop flight's camera frames.
 # Generated on first use at `path` (the `synth:` mapping gives the generator's arguments; the same
 # arguments always give the same files); `uad-synth flight DIR` writes the same set by hand.
-# This is the set uadlib.data.synth.default_dataset("flight") keeps in ~/.cache/uadlib/synth-flight.
-path: ~/.cache/uadlib/synth-flight
+# This is the set uadlib.data.synth.default_dataset("flight") keeps in $UADLIB_DATA/synth-flight
+# ($UADLIB_DATA: ~/.cache/uadlib when the variable is unset).
+path: $UADLIB_DATA/synth-flight
 train: images/train
 val: images/val
 synth: {kind: flight, n_train: 400, n_val: 100, imgsz: 320, seed: 0, merge_classes: false}

@@ -1,7 +1,7 @@
 # Synthetic top-down landing scenes (uadlib.data.synth.landing_scene), oriented boxes like the
 # private landing set of paper 004. Generated on first use at `path`; `uad-synth landing DIR`
 # writes the same set by hand. This is the set uadlib.data.synth.default_dataset("landing") keeps.
-path: ~/.cache/uadlib/synth-landing
+path: $UADLIB_DATA/synth-landing
 task: obb
 train: images/train
 val: images/val

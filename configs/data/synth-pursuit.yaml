@@ -3,8 +3,9 @@
 # around the target (what a detector sees behind a search-area proposal). Generated on first use at
 # `path` (the `synth:` mapping gives the generator's arguments; the same arguments always give the same
 # files); `uad-synth pursuit DIR` writes the same set by hand.
-# This is the set uadlib.data.synth.default_dataset("pursuit") keeps in ~/.cache/uadlib/synth-pursuit.
-path: ~/.cache/uadlib/synth-pursuit
+# This is the set uadlib.data.synth.default_dataset("pursuit") keeps in $UADLIB_DATA/synth-pursuit
+# ($UADLIB_DATA: ~/.cache/uadlib when the variable is unset).
+path: $UADLIB_DATA/synth-pursuit
 train: images/train
 val: images/val
 synth: {kind: pursuit, n_train: 400, n_val: 100, imgsz: 320, seed: 0, crop_fraction: 0.5}

@@ -8,7 +8,7 @@ import pytest
 import yaml
 
 from uadlib.data import DatasetYAMLError, load_dataset_yaml
-from uadlib.data.dataset_yaml import _names
+from uadlib.data.dataset_yaml import _names, expand_path
 from uadlib.data.synth import default_root
 from uadlib.data.synth.writer import _MAKERS, _full_spec
 
@@ -51,10 +51,13 @@ def test_config_schema(cfg):
     "stem, kind",
     [("synth-uad", "uad"), ("synth-landing", "landing"), ("synth-flight", "flight"), ("synth-pursuit", "pursuit")],
 )
-def test_synth_configs_match_the_default_dataset(stem, kind, monkeypatch):
-    """The config and default_dataset(kind) describe the same set in the same place (one cache)."""
+def test_synth_configs_match_the_default_dataset(stem, kind, monkeypatch, tmp_path):
+    """The config and default_dataset(kind) describe the same set in the same place (one cache), with
+    and without $UADLIB_DATA."""
     monkeypatch.delenv("UADLIB_DATA", raising=False)
     d = yaml.safe_load(next(p for p in CONFIGS if p.stem == stem).read_text())
     maker = _MAKERS[kind]
     assert _full_spec(maker, kind, {k: v for k, v in d["synth"].items() if k != "kind"}) == _full_spec(maker, kind, {})
-    assert Path(d["path"]).expanduser() == default_root(kind)
+    assert expand_path(d["path"]) == default_root(kind) == Path.home() / ".cache" / "uadlib" / f"synth-{kind}"
+    monkeypatch.setenv("UADLIB_DATA", str(tmp_path))
+    assert expand_path(d["path"]) == default_root(kind) == tmp_path / f"synth-{kind}"

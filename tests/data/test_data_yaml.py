@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from uadlib.data import DatasetYAMLError, img2label_path, load_dataset_yaml
+from uadlib.data.dataset_yaml import expand_path
 
 
 def _images(folder: Path, n: int, prefix: str = "im") -> list[Path]:
@@ -95,3 +96,18 @@ def test_synth_key_generates_missing_data(tmp_path):
     stamp = d["train"][0].stat().st_mtime_ns
     load_dataset_yaml(cfg)  # same spec: reused, not regenerated
     assert d["train"][0].stat().st_mtime_ns == stamp
+
+
+def test_path_expands_the_data_home_and_environment_variables(tmp_path, monkeypatch):
+    body = "path: {}\ntrain: images/train\nnames: [obstacle]\n"
+    (tmp_path / "home" / "set" / "images" / "train").mkdir(parents=True)
+    cv2.imwrite(str(tmp_path / "home" / "set" / "images" / "train" / "a.jpg"), np.zeros((8, 8, 3), np.uint8))
+    cfg = tmp_path / "d.yaml"
+    monkeypatch.setenv("UADLIB_DATA", str(tmp_path / "home"))
+    monkeypatch.setenv("SETS", str(tmp_path / "home"))
+    for path in ("$UADLIB_DATA/set", "${UADLIB_DATA}/set", "$SETS/set"):
+        cfg.write_text(body.format(path))
+        assert load_dataset_yaml(cfg)["path"] == tmp_path / "home" / "set"
+    monkeypatch.delenv("UADLIB_DATA")
+    assert expand_path("$UADLIB_DATA/set") == Path.home() / ".cache" / "uadlib" / "set"
+    assert expand_path("$UADLIB_DATAX/set") == Path("$UADLIB_DATAX/set")  # another variable, unset: kept

@@ -13,6 +13,9 @@ Labels are found from image paths by replacing the last ``images`` path componen
 
 An optional ``synth:`` mapping (``kind: uad | landing`` plus the generator's arguments) marks a
 synthetic dataset: when its images are missing they are generated at ``path`` first.
+
+``path`` may name environment variables (``$HOME/data``); ``$UADLIB_DATA`` is where the synthetic sets
+live, ``~/.cache/uadlib`` when the variable is unset (the shipped synthetic YAMLs use it).
 """
 
 from __future__ import annotations
@@ -30,6 +33,21 @@ SPLITS = ("train", "val", "test")
 
 class DatasetYAMLError(ValueError):
     """A dataset YAML that cannot be used; the message names the file and the key."""
+
+
+def data_home() -> Path:
+    """Where the synthetic sets are kept: ``$UADLIB_DATA``, else ``~/.cache/uadlib``."""
+    return Path(os.environ.get("UADLIB_DATA") or os.path.join(os.path.expanduser("~"), ".cache", "uadlib"))
+
+
+def expand_path(raw: str) -> Path:
+    """A YAML's ``path``: ``~`` and environment variables expanded, ``$UADLIB_DATA`` defaulting to
+    :func:`data_home`."""
+    for token in ("${UADLIB_DATA}", "$UADLIB_DATA"):
+        rest = raw[len(token) :]
+        if raw.startswith(token) and (not rest or rest[0] in "/\\"):
+            raw = str(data_home()) + rest
+    return Path(os.path.expandvars(os.path.expanduser(raw)))
 
 
 def img2label_path(im_file: str | Path) -> Path:
@@ -130,7 +148,7 @@ def load_dataset_yaml(path: str | Path) -> dict[str, Any]:
     names = _names(cfg["names"], yaml_file)
     if "nc" in cfg and int(cfg["nc"]) != len(names):
         raise DatasetYAMLError(f"{yaml_file}: key 'nc': {cfg['nc']} but 'names' lists {len(names)} classes")
-    root = Path(os.path.expanduser(str(cfg.get("path") or ".")))
+    root = expand_path(str(cfg.get("path") or "."))
     root = (root if root.is_absolute() else yaml_file.parent / root).resolve()
     if not any(cfg.get(s) for s in ("train", "val")):
         raise DatasetYAMLError(f"{yaml_file}: needs a 'train' or 'val' key")

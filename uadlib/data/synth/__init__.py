@@ -13,10 +13,10 @@ No torch is imported here.
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 from typing import Any
 
+from ..dataset_yaml import data_home
 from .flight import flight_scene
 from .landing import landing_scene
 from .pursuit import make_pursuit_dataset, pursuit_scene
@@ -29,8 +29,7 @@ _MAKERS.setdefault("pursuit", make_pursuit_dataset)
 
 def default_root(kind: str = "uad") -> Path:
     """Where :func:`default_dataset` keeps a set: ``$UADLIB_DATA`` or ``~/.cache/uadlib``, then ``synth-<kind>``."""
-    base = os.environ.get("UADLIB_DATA") or os.path.join(os.path.expanduser("~"), ".cache", "uadlib")
-    return Path(base) / f"synth-{kind}"
+    return data_home() / f"synth-{kind}"
 
 
 def default_dataset(kind: str = "uad", root: str | Path | None = None, **kwargs: Any) -> Path:
