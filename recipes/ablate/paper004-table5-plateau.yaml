@@ -1,8 +1,10 @@
 # Paper 004 (Wu et al., landing on a moving platform), Table 5 to a plateau: YOLOv8n-OBB, + CBAM and
 # + CBAM + DyHead on the synthetic top-down landing set (oriented boxes, 320 px), every arm-seed trained
 # until its validation mAP50 is flat (the mean of its last 5 epochs within 1 point of the mean of the 5
-# before): a 60-epoch schedule, then up to 20 epochs more at its final learning rate for a seed still
-# climbing; three seeds, AdamW with a step per batch. docs/reproductions.md publishes the result.
+# before), checked from the end of the 60-epoch schedule on (min_epochs: the landing set's curves swing
+# by several points an epoch and met the rule at epochs 26 and 37 while the learning rate was still at
+# 40-58 % of lr0), then up to 20 epochs more at its final learning rate for a seed still climbing; three
+# seeds, AdamW with a step per batch. docs/reproductions.md publishes the result.
 #   uad-ablate paper004-table5-plateau.yaml --threads 1 --jobs 2
 name: paper004-table5-plateau
 title: "Paper 004, Table 5 to a plateau: YOLOv8n-OBB, +CBAM, +CBAM+DyHead (synthetic landing, 320 px)"
@@ -25,7 +27,7 @@ train:
   cache_images: true
   workers: 0
 seeds: 3
-plateau: {window: 5, tolerance: 0.01, metric: mAP50}
+plateau: {window: 5, tolerance: 0.01, metric: mAP50, min_epochs: 60}
 columns: [P, R, mAP50, mAP50-95, vs_prev, vs_first, params, gflops, gflops_conv, cpu_ms, epochs, train_min]
 arms:
   - name: YOLOv8n-OBB

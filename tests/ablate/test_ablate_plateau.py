@@ -201,6 +201,8 @@ def test_plateau_key_forms():
     assert _parse(None) is None
     assert _parse(7) == {"window": 7, "tolerance": 0.01, "metric": "mAP50"}
     assert _parse({"tolerance": 0.005, "metric": "mAP50-95"}) == {"window": 5, "tolerance": 0.005, "metric": "mAP50-95"}
+    # min_epochs only when given: recipes without it keep their fingerprints
+    assert _parse({"min_epochs": 60}) == {"window": 5, "tolerance": 0.01, "metric": "mAP50", "min_epochs": 60}
 
 
 @pytest.mark.parametrize(
@@ -211,6 +213,8 @@ def test_plateau_key_forms():
         ({"tolerance": 1.5}, "plateau.tolerance"),
         ({"metric": "F1"}, "plateau.metric"),
         ({"windw": 3}, "did you mean 'window'"),
+        ({"min_epochs": -1}, "plateau.min_epochs"),
+        ({"min_epochs": 2.5}, "plateau.min_epochs"),
         ("five", "expected a mapping"),
     ],
 )

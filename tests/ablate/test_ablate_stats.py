@@ -95,9 +95,9 @@ DIP = [0.0, 0.0, 0.006, 0.006, 0.04, 0.042, 0.086, 0.142, 0.15, 0.139, 0.209, 0.
 DIP += [0.243, 0.291, 0.275, 0.295, 0.15, 0.182]
 
 
-def _first_plateau(values, window, tolerance):
+def _first_plateau(values, window, tolerance, min_epochs=0):
     """The reference: the first n where both the curve and its running maximum meet the window criterion."""
-    for n in range(1, len(values) + 1):
+    for n in range(max(1, min_epochs), len(values) + 1):
         head = values[:n]
         best = [max(head[: i + 1]) for i in range(n)]
         if plateau_reached(head, window, tolerance) and plateau_reached(best, window, tolerance):
@@ -120,3 +120,15 @@ def test_plateau_at_matches_the_reference_on_random_curves():
         values = [min(1.0, 0.05 * i**0.5 + rng.gauss(0, 0.02)) for i in range(rng.randint(2, 40))]
         window, tolerance = rng.randint(1, 6), rng.choice([0.005, 0.01, 0.03])
         assert plateau_at(values, window, tolerance) == _first_plateau(values, window, tolerance)
+
+
+def test_no_plateau_before_min_epochs():
+    flat = [0.3] * 30
+    assert plateau_at(flat, 5, 0.01) == 10
+    assert plateau_at(flat, 5, 0.01, min_epochs=25) == 25
+    assert plateau_at(flat, 5, 0.01, min_epochs=31) is None  # not trained that far yet
+    rng = random.Random(1)
+    for _ in range(100):
+        values = [min(1.0, 0.05 * i**0.5 + rng.gauss(0, 0.02)) for i in range(rng.randint(2, 40))]
+        least = rng.randint(0, 40)
+        assert plateau_at(values, 3, 0.01, least) == _first_plateau(values, 3, 0.01, least)

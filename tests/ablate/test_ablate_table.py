@@ -200,3 +200,13 @@ def test_curves_plot_draws_a_panel_per_arm_with_curves(tmp_path):
     out = plot_curves({"A": {0: rising, 1: rising[:3]}, "B": {0: rising}, "C": {0: []}}, tmp_path / "c.png")
     assert out == tmp_path / "c.png" and out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert plot_curves({"A": {0: []}}, tmp_path / "none.png") is None and not (tmp_path / "none.png").exists()
+
+
+def test_plateau_epoch_waits_for_min_epochs(tmp_path):
+    from uadlib.ablate.arm import plateau_epoch
+
+    _curve(tmp_path / "results.csv", [0.3] * 6)
+    rule = {"window": 2, "tolerance": 0.01, "metric": "mAP50"}
+    assert plateau_epoch(tmp_path, rule) == 4
+    assert plateau_epoch(tmp_path, {**rule, "min_epochs": 5}) == 5
+    assert plateau_epoch(tmp_path, {**rule, "min_epochs": 7}) is None

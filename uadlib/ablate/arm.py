@@ -78,7 +78,8 @@ def plateau_epoch(run: Path, plateau: dict[str, Any]) -> int | None:
     """The epoch at which the run's curve first met the plateau criterion (:func:`plateau_at`), None if it
     has not (yet)."""
     column = 1 if plateau["metric"] == "mAP50" else 2
-    return plateau_at([row[column] for row in curve(run)], plateau["window"], plateau["tolerance"])
+    values = [row[column] for row in curve(run)]
+    return plateau_at(values, plateau["window"], plateau["tolerance"], plateau.get("min_epochs", 0))
 
 
 def train_seconds(run: Path, column: str = "time") -> float | None:

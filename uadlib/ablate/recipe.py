@@ -346,15 +346,20 @@ def _split(v: Any, where: str) -> str:
 
 
 def _plateau(v: Any, where: str) -> dict[str, Any] | None:
-    """``plateau: 5`` (the window) or ``plateau: {window: 5, tolerance: 0.01, metric: mAP50}``; None: off."""
+    """``plateau: 5`` (the window) or ``plateau: {window: 5, tolerance: 0.01, metric: mAP50, min_epochs: 60}``;
+    None: off. ``min_epochs`` is kept only when given, so recipes without it keep their fingerprints."""
     if v is None or v is False:
         return None
     given = {"window": v} if isinstance(v, int) and not isinstance(v, bool) else _mapping(v, where, "plateau")
     out = dict(PLATEAU_DEFAULTS)
+    known = [*PLATEAU_DEFAULTS, "min_epochs"]
     for k, x in given.items():
-        if k not in PLATEAU_DEFAULTS:
-            raise RecipeError(f"{where}: key 'plateau': unknown key {k!r}{suggest(k, PLATEAU_DEFAULTS)}")
+        if k not in known:
+            raise RecipeError(f"{where}: key 'plateau': unknown key {k!r}{suggest(k, known)}")
         out[k] = _number(x)
+    least = out.get("min_epochs", 0)
+    if not isinstance(least, int) or isinstance(least, bool) or least < 0:
+        raise RecipeError(f"{where}: key 'plateau.min_epochs': expected an integer >= 0, got {least!r}")
     w, tol, metric = out["window"], out["tolerance"], out["metric"]
     if not isinstance(w, int) or isinstance(w, bool) or w < 1:
         raise RecipeError(f"{where}: key 'plateau.window': expected an integer >= 1, got {w!r}")
@@ -365,4 +370,9 @@ def _plateau(v: Any, where: str) -> dict[str, Any] | None:
     if metric not in PLATEAU_METRICS:
         choices = ", ".join(PLATEAU_METRICS)
         raise RecipeError(f"{where}: key 'plateau.metric': expected one of {choices}, got {metric!r}")
-    return {"window": w, "tolerance": float(tol), "metric": metric}
+    return {
+        "window": w,
+        "tolerance": float(tol),
+        "metric": metric,
+        **({"min_epochs": least} if "min_epochs" in out else {}),
+    }

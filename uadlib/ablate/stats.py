@@ -23,9 +23,10 @@ def plateau_reached(values: Sequence[float], window: int, tolerance: float) -> b
     return abs(sum(last) / window - sum(before) / window) <= tolerance
 
 
-def plateau_at(values: Sequence[float], window: int, tolerance: float) -> int | None:
-    """The first count ``n`` of epochs after which ``values[:n]`` has plateaued, None if it has not: the
-    criterion of :func:`plateau_reached` holds for the curve and for its best-so-far (running maximum).
+def plateau_at(values: Sequence[float], window: int, tolerance: float, min_epochs: int = 0) -> int | None:
+    """The first count ``n`` of epochs (at least ``min_epochs``) after which ``values[:n]`` has plateaued,
+    None if it has not: the criterion of :func:`plateau_reached` holds for the curve and for its
+    best-so-far (running maximum).
 
     The curve alone reads a plateau into a dip: a curve still climbing whose last window falls back to
     the mean of the one before for a bad epoch or two (0.29, 0.28, 0.30, 0.15, 0.18 after 0.24, 0.20,
@@ -33,7 +34,7 @@ def plateau_at(values: Sequence[float], window: int, tolerance: float) -> int | 
     3.4 points between those windows; it flattens only once new bests stop coming.
     """
     best = list(itertools.accumulate(values, max))
-    for n in range(2 * window, len(values) + 1):
+    for n in range(max(2 * window, min_epochs), len(values) + 1):
         if plateau_reached(values[:n], window, tolerance) and plateau_reached(best[:n], window, tolerance):
             return n
     return None
