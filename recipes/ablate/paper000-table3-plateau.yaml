@@ -1,8 +1,9 @@
 # Paper 000 (Du et al., UAD-YOLOv8), Table 3 to a plateau on small obstacles: the ablation from YOLOv8n
 # (Base) to UAD-YOLOv8 (V4) on the small-object synthetic set (most obstacles under 32 px at 256 px, as on
 # UAD), every arm-seed trained until its validation mAP50 is flat (the mean of its last 5 epochs within
-# 1 point of the mean of the 5 before): a 60-epoch schedule, then up to 20 epochs more at its final
-# learning rate for a seed still climbing; three seeds, AdamW with a step per batch (SGD's nominal
+# 1 point of the mean of the 5 before), checked from the end of the 60-epoch schedule on (min_epochs:
+# a slow climb meets the rule with the learning rate still high, V3's seed 1 at epoch 45), then up to
+# 20 epochs more at its final learning rate for a seed still climbing; three seeds, AdamW with a step per batch (SGD's nominal
 # batch of 64 gives too few steps on 240 images). docs/reproductions.md publishes the result.
 #   uad-ablate paper000-table3-plateau.yaml --threads 1 --jobs 2
 name: paper000-table3-plateau
@@ -27,7 +28,7 @@ train:
   cache_images: true
   workers: 0
 seeds: 3
-plateau: {window: 5, tolerance: 0.01, metric: mAP50}
+plateau: {window: 5, tolerance: 0.01, metric: mAP50, min_epochs: 60}
 columns: [P, R, mAP50, mAP50-95, vs_prev, vs_first, params, gflops, gflops_conv, cpu_ms, epochs, train_min]
 arms:
   - name: Base

@@ -229,3 +229,25 @@ def test_a_report_on_a_folder_that_does_not_exist_makes_none(tiny_data, tmp_path
     with pytest.raises(RecipeError, match="no results folder .*run the recipe first"):
         run(recipe, project=tmp_path / "runs", report=True, printer=lambda s: None)
     assert not (tmp_path / "runs").exists()
+
+
+@pytest.mark.slow  # a one-seed training of 2 epochs, then 1 more, and one of 3 straight (about 15 s)
+def test_raising_min_epochs_trains_a_stopped_seed_on_exactly_and_lowering_it_is_refused(tiny_data, tmp_path):
+    spec = micro_recipe(tiny_data, ARMS[:1], plateau=EASY)
+    spec["train"]["epochs"] = 4
+    results = run(write_recipe(tmp_path, spec), project=tmp_path / "runs", printer=lambda s: None)
+    seed = results / "arms" / "a" / "seed0"
+    assert json.loads((seed / "eval.json").read_text())["epochs_trained"] == 2  # flat after two epochs
+    later = {**spec, "plateau": {**EASY, "min_epochs": 3}}
+    run(write_recipe(tmp_path, later), project=tmp_path / "runs", printer=lambda s: None)
+    after = json.loads((seed / "eval.json").read_text())
+    assert after["stopped"] == "plateau" and after["epochs_trained"] == 3
+    straight = run(write_recipe(tmp_path, later), project=tmp_path / "straight", printer=lambda s: None)
+    a = torch.load(straight / "arms" / "a" / "seed0" / "weights" / "last.pt", weights_only=True)["train_state"]
+    b = torch.load(seed / "weights" / "last.pt", weights_only=True)["train_state"]
+    for key in a["model"]:
+        torch.testing.assert_close(b["model"][key], a["model"][key], rtol=1e-6, atol=1e-7)
+    run(write_recipe(tmp_path, spec), project=tmp_path / "runs", printer=lambda s: None)  # min_epochs lowered
+    status = json.loads((results / "arms" / "a" / "status.json").read_text())
+    assert status["state"] == "failed" and "trained 3 epochs, past epoch 2" in status["error"]
+    assert json.loads((seed / "eval.json").read_text()) == after  # nothing was touched

@@ -208,8 +208,12 @@ def run_seed(
 ) -> dict[str, Any] | None:
     """Train (or reuse, or continue) one seed of an arm and evaluate it; its eval record (rank 0), else None."""
     cfg = arm_config(recipe, recipe.arm(name), seed, settings)
-    # the plateau stop changes what a seed computes, so it is part of the fingerprint (absent: as before)
-    recorded = {**cfg, "plateau": recipe.plateau} if recipe.plateau is not None else cfg
+    # The plateau stop changes what a seed computes, so it is part of the fingerprint (absent: as before).
+    # Its min_epochs only delays the stop: a seed stopped before a raised min_epochs trains on exactly as
+    # one that never stopped there, so it is left out, and a seed trained past where the rule now stops
+    # it is refused instead.
+    rule = None if recipe.plateau is None else {k: v for k, v in recipe.plateau.items() if k != "min_epochs"}
+    recorded = {**cfg, "plateau": rule} if rule is not None else cfg
     digest = fingerprint(recorded)
     folder = arm_dir(results, name)
     run = folder / f"seed{seed}"
@@ -217,6 +221,12 @@ def run_seed(
     if meta is not None and meta.get("fingerprint") != digest:
         changed = "; ".join(differences(meta.get("config", {}), recorded)[:3]) or "the configuration"
         raise ArmChanged(f"{run} was trained with another configuration ({changed}); remove it or use another --name")
+    if recipe.plateau is not None and (stop := plateau_epoch(run, recipe.plateau)) is not None:
+        if stop < (trained := len(curve(run))):
+            raise ArmChanged(
+                f"{run} trained {trained} epochs, past epoch {stop} where the recipe's plateau rule stops it; "
+                "remove it or use another --name"
+            )
     stale_stop = stale_plateau(run, recipe.plateau)
     done = read_json(run / "eval.json")
     if done is not None and _current(done, digest, run) and not (stale_stop or _can_train_on(done, cfg)):
