@@ -286,7 +286,7 @@ def stale_plateau(run: Path, plateau: dict[str, Any] | None) -> bool:
 def at_plateau(run: Path, plateau: dict[str, Any] | None) -> bool:
     """Whether the seed stopped at a plateau today's criterion sees (not one being trained on after a
     stale stop, whose plateau.json is gone)."""
-    return (run / PLATEAU_FILE).is_file() and (plateau is None or plateau_epoch(run, plateau) is not None)
+    return (run / PLATEAU_FILE).is_file() and not stale_plateau(run, plateau)
 
 
 def _train_seed(

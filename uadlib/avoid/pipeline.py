@@ -163,8 +163,7 @@ class AvoidancePipeline:
         self.sgbm = sgbm or default_sgbm(calibration)
         self.overlap = overlap
         self.depth_mode = depth
-        self._whole_next = False  # depth="regions": the last command was an avoid decided on the whole frame
-        self._last_action: str | None = None
+        self._last_action: str | None = None  # depth="regions": the previous frame's command
         self._maps = None if _is_ideal(calibration) else rectification_maps(calibration)
         self._worker: ThreadPoolExecutor | None = None
         self._lock = threading.Lock()
@@ -204,7 +203,8 @@ class AvoidancePipeline:
         timings["sgbm"] = timings["plan"] = 0.0
         # Avoids come in runs (a leg is replanned for several frames): after one, the next frame starts
         # with the whole frame rather than matching its regions first.
-        passes = ("whole",) if self._whole_next else ("regions", "whole")
+        after_avoid = self._last_action == "avoid" and self._reads_whole_frame("avoid")
+        passes = ("whole",) if after_avoid else ("regions", "whole")
         for which in passes:
             if which == "whole":
                 depth = stereo_depth(left, right, self.calibration, self.sgbm)
@@ -218,7 +218,6 @@ class AvoidancePipeline:
             timings["plan"] += plan_ms
             if not self._reads_whole_frame(command.action):
                 break
-        self._whole_next = command.action == "avoid" and self._reads_whole_frame("avoid")
         self._last_action = command.action
         return FrameOutcome(command, detections, left, depth, timings)
 
