@@ -29,7 +29,7 @@ train:
   workers: 0
 seeds: 3
 plateau: {window: 5, tolerance: 0.01, metric: mAP50, min_epochs: 60}
-columns: [P, R, mAP50, mAP50-95, vs_prev, vs_first, params, gflops, gflops_conv, cpu_ms, epochs, train_min]
+columns: [P, R, mAP50, mAP50-95, vs_prev, vs_first, params, gflops, gflops_conv, cpu_ms, epochs, train_min, train_loss]
 arms:
   - name: Base
     model: uad-yolov8-base.yaml

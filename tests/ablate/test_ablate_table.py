@@ -107,6 +107,38 @@ def test_only_seeds_whose_evaluation_stands_are_counted(tmp_path):
     assert row["per_seed"] == [pytest.approx(0.2)] and row["mAP50_std"] is None
 
 
+def test_train_loss_is_the_mean_of_each_seeds_last_window(tmp_path):
+    """The column sums every train/*_loss column and averages the plateau window's last epochs per seed
+    (hand-computed), then mean ± std over seeds; an arm whose results.csv has no loss columns gets none."""
+    arms = tmp_path / "arms"
+    head = "epoch,train/box_loss,train/cls_loss,train/dfl_loss,metrics/mAP50,metrics/mAP50-95"
+    per_seed = {
+        0: [(3.0, 2.0, 1.0), (2.0, 1.0, 1.0), (1.0, 1.0, 1.0)],
+        1: [(9.0, 9.0, 9.0), (2.0, 2.0, 1.0), (2.0, 1.0, 2.0)],
+    }
+    for seed, losses in per_seed.items():
+        run = arms / "A" / f"seed{seed}"
+        lines = [head] + [f"{i + 1},{b},{c},{d},0.3,0.15" for i, (b, c, d) in enumerate(losses)]
+        run.mkdir(parents=True)
+        (run / "results.csv").write_text("\n".join(lines) + "\n")
+        _write(run / "eval.json", {**_metrics(0.3), "stopped": "epochs", "epochs_trained": 3, "train_s": 6.0})
+        _write(arms / "B" / f"seed{seed}" / "eval.json", _metrics(0.3))
+    for name in ("A", "B"):
+        _write(arms / name / "status.json", {"state": "done", "error": ""})
+    spec = micro_recipe(
+        tmp_path, [{"name": "A"}, {"name": "B"}], seeds=[0, 1], plateau={"window": 2, "tolerance": 0.01}
+    )
+    recipe = parse_recipe(spec, where="r.yaml")
+    rows = collect(recipe, tmp_path)
+    # seed 0: (4 + 3) / 2 = 3.5; seed 1: (5 + 5) / 2 = 5.0 (the first epoch is outside the window)
+    assert rows[0]["train_loss"] == pytest.approx(4.25)
+    assert rows[0]["train_loss_std"] == pytest.approx(math.sqrt(2 * 0.75**2))
+    assert "train_loss" not in rows[1]
+    md = markdown(recipe, rows)
+    assert "Train loss (last 2 epochs)" in md and "4.250 ± 1.061" in md
+    assert "train_loss_std" in csv_text(recipe, rows).splitlines()[0]
+
+
 def test_every_arm_is_compared_with_its_neighbour_and_with_the_first(tmp_path):
     arms = tmp_path / "arms"
     seeds = {"A": (0.50, 0.60), "B": (0.55, 0.65), "C": (0.70, 0.80)}

@@ -59,14 +59,19 @@ def _epoch_callbacks(
 PLATEAU_FILE = "plateau.json"
 
 
-def curve(run: Path, metric: str = "mAP50") -> list[tuple[int, float, float]]:
-    """``(epoch, mAP50, mAP50-95)`` of every epoch in a run's results.csv (empty when it has none yet)."""
+def results_rows(run: Path) -> list[dict[str, str]]:
+    """The rows of a run's results.csv, one per epoch (empty when it has none yet)."""
     try:
-        rows = list(csv.DictReader((run / "results.csv").open(encoding="utf-8")))
+        with (run / "results.csv").open(encoding="utf-8") as f:
+            return list(csv.DictReader(f))
     except FileNotFoundError:
         return []
+
+
+def curve(run: Path, rows: list[dict[str, str]] | None = None) -> list[tuple[int, float, float]]:
+    """``(epoch, mAP50, mAP50-95)`` of every epoch in a run's results.csv (``rows`` when already read)."""
     out = []
-    for r in rows:
+    for r in results_rows(run) if rows is None else rows:
         try:
             out.append((int(r["epoch"]), float(r["metrics/mAP50"]), float(r["metrics/mAP50-95"])))
         except (KeyError, ValueError, TypeError):
@@ -82,17 +87,29 @@ def plateau_epoch(run: Path, plateau: dict[str, Any]) -> int | None:
     return plateau_at(values, plateau["window"], plateau["tolerance"], plateau.get("min_epochs", 0))
 
 
-def train_seconds(run: Path, column: str = "time") -> float | None:
-    """The seconds of a run's epochs (training and validation) from its results.csv: wall-clock
-    (``time``) or the training process's CPU time (``time/cpu``, which pauses and other jobs on the
-    machine leave out; logged by newer versions: None when an epoch lacks it)."""
-    try:
-        rows = list(csv.DictReader((run / "results.csv").open(encoding="utf-8")))
-    except FileNotFoundError:
-        return 0.0
-    if column != "time" and not all(r.get(column) for r in rows):
+def train_seconds(rows: list[dict[str, str]]) -> float:
+    """The wall-clock seconds of a run's epochs (training and validation), from its results.csv rows."""
+    return float(sum(float(r.get("time") or 0.0) for r in rows))
+
+
+def train_cpu_seconds(rows: list[dict[str, str]]) -> float | None:
+    """The training process's CPU seconds over a run's epochs (``time/cpu``, which pauses and other jobs on
+    the machine leave out); None when an epoch lacks it (logged by newer versions only)."""
+    if not all(r.get("time/cpu") for r in rows):
         return None
-    return float(sum(float(r.get(column) or 0.0) for r in rows))
+    return float(sum(float(r["time/cpu"]) for r in rows))
+
+
+def final_train_loss(rows: list[dict[str, str]], window: int) -> float | None:
+    """The summed training losses (every ``train/*_loss`` column) averaged over a run's last ``window``
+    epochs: how closely the model fits its training set where it stopped. None without such columns."""
+    last = rows[-window:]
+    keys = [k for k in (last[0] if last else {}) if k.startswith("train/") and k.endswith("_loss")]
+    try:
+        sums = [sum(float(r[k]) for k in keys) for r in last]
+    except (KeyError, TypeError, ValueError):
+        return None
+    return sum(sums) / len(sums) if keys else None
 
 
 def read_json(path: Path) -> dict | None:
@@ -319,14 +336,16 @@ def training_record(run: Path, cfg: dict[str, Any]) -> dict[str, Any]:
     """How long a seed trained: epochs run, why it stopped (the plateau or the epoch budget: the schedule's
     ``epochs`` and the ``extra_epochs`` after it), wall-clock seconds and, where logged, CPU seconds."""
     stopped = read_json(run / PLATEAU_FILE)
-    epochs = len(curve(run))
+    rows = results_rows(run)
+    epochs = len(curve(run, rows))
     budget = epoch_budget(cfg)
+    cpu = train_cpu_seconds(rows)
     return {
         "epochs_trained": epochs,
         "epochs_max": budget,
         "stopped": "plateau" if stopped is not None else ("epochs" if epochs >= budget else "early"),
-        "train_s": round(train_seconds(run) or 0.0, 1),
-        **({"train_cpu_s": round(cpu, 1)} if (cpu := train_seconds(run, "time/cpu")) is not None else {}),
+        "train_s": round(train_seconds(rows), 1),
+        **({"train_cpu_s": round(cpu, 1)} if cpu is not None else {}),
     }
 
 

@@ -41,6 +41,7 @@ COLUMNS = {
     "epochs": "Epochs (mean/seed)",
     "train_min": "Train time (min/seed)",
     "train_cpu_min": "Train CPU time (min/seed)",
+    "train_loss": "Train loss (last epochs)",
     "vs_prev": "ΔmAP50 vs row above (Welch p)",
     "vs_first": "ΔmAP50 vs first row (Welch p)",
 }

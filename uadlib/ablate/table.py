@@ -13,12 +13,13 @@ import math
 from pathlib import Path
 from typing import Any
 
-from uadlib.ablate.arm import arm_dir, at_plateau, curve, describes, read_json
+from uadlib.ablate.arm import arm_dir, at_plateau, curve, describes, final_train_loss, read_json, results_rows
 from uadlib.ablate.recipe import COLUMNS, Recipe
 from uadlib.ablate.stats import welch
 from uadlib.core.files import RunDirLocked, RunLock, atomic_write
 
 METRICS = ("P", "R", "F1", "mAP50", "mAP50-95")
+SPREAD = (*METRICS, "train_loss")  # shown as mean ± std over the seeds
 PERCENT = ("P", "R", "mAP50", "mAP50-95")  # shown as percentages, like the papers' tables
 
 
@@ -49,6 +50,7 @@ def collect(recipe: Recipe, results: Path) -> list[dict[str, Any]]:
     for arm in recipe.arms:
         folder = arm_dir(results, arm.name)
         evals: list[dict[str, Any]] = []
+        losses: list[float] = []
         for s in recipe.seeds:
             run = folder / f"seed{s}"
             e = read_json(run / "eval.json")
@@ -61,6 +63,8 @@ def collect(recipe: Recipe, results: Path) -> list[dict[str, Any]]:
             ):
                 continue
             evals.append(e)
+            loss = final_train_loss(results_rows(run), loss_window(recipe))
+            losses += [] if loss is None else [loss]
         status = _state(folder)
         state = status.get("state", "pending")
         if state == "done" and len(evals) < len(recipe.seeds):
@@ -75,6 +79,8 @@ def collect(recipe: Recipe, results: Path) -> list[dict[str, Any]]:
             if evals:
                 row[key], row[f"{key}_std"] = mean_std([float(e[key]) for e in evals])
         row["per_seed"] = [float(e["mAP50"]) for e in evals]
+        if evals and len(losses) == len(evals):
+            row["train_loss"], row["train_loss_std"] = mean_std(losses)
         trained = [e for e in evals if "epochs_trained" in e]
         if trained:
             row["epochs"] = mean_std([float(e["epochs_trained"]) for e in trained])[0]
@@ -96,6 +102,11 @@ def collect(recipe: Recipe, results: Path) -> list[dict[str, Any]]:
 
 
 COMPARISONS = ("vs_prev", "vs_first")
+
+
+def loss_window(recipe: Recipe) -> int:
+    """The epochs the train-loss column averages: the plateau's window, else the last 5."""
+    return int(recipe.plateau["window"]) if recipe.plateau else 5
 
 
 def _compare(row: dict[str, Any], other: dict[str, Any], key: str) -> None:
@@ -129,8 +140,8 @@ def _cell(row: dict[str, Any], key: str) -> str:
         return "–"
     v, std = row[key], row.get(f"{key}_std")
     scale = 100.0 if key in PERCENT else 1.0
-    if key in METRICS:
-        digits = 3 if key == "F1" else 1
+    if key in SPREAD:
+        digits = 3 if key in ("F1", "train_loss") else 1
         text = f"{v * scale:.{digits}f}"
         return text + (f" ± {std * scale:.{digits}f}" if std is not None else "")
     if key in COMPARISONS:
@@ -145,8 +156,10 @@ def _cell(row: dict[str, Any], key: str) -> str:
     return f"{v:.1f}"
 
 
-def _heading(key: str, prof: dict[str, Any]) -> str:
+def _heading(key: str, prof: dict[str, Any], recipe: Recipe) -> str:
     text = COLUMNS[key]
+    if key == "train_loss":
+        text = f"Train loss (last {loss_window(recipe)} epochs)"
     if key in ("gflops", "gflops_conv") and prof:
         text = text.replace("GFLOPs", f"GFLOPs@{prof['gflops_imgsz']}")
     if key in ("cpu_ms", "cpu_fps") and prof:
@@ -170,7 +183,7 @@ def markdown(recipe: Recipe, rows: list[dict[str, Any]], note: str = "") -> str:
     cols = _columns(recipe, rows)
     prof: dict[str, Any] = next((r["profile"] for r in rows if r["profile"]), {})
     papers = paper_keys(rows)
-    head = ["Arm", *(_heading(c, prof) for c in cols), *(f"paper {k}" for k in papers), "Seeds", "Status"]
+    head = ["Arm", *(_heading(c, prof, recipe) for c in cols), *(f"paper {k}" for k in papers), "Seeds", "Status"]
     lines = [f"# {recipe.title}", ""]
     if note:
         lines += [note, ""]
@@ -182,6 +195,13 @@ def markdown(recipe: Recipe, rows: list[dict[str, Any]], note: str = "") -> str:
     if prof:
         where = f"CPU latency: median of {recipe.profile['runs']} runs on {prof.get('cpu', 'CPU')}"
         lines += ["", f"{where}, batch 1. Metrics: mean ± sample std over seeds where there are several."]
+    if "train_loss" in cols and any("train_loss" in r for r in rows):
+        lines += [
+            "",
+            f"Train loss: each seed's summed training losses averaged over its last {loss_window(recipe)} epochs, "
+            "how closely it fits the training set where it stopped; comparable between arms whose heads "
+            "share strides and loss terms.",
+        ]
     if any(c in cols and any(c in r for r in rows) for c in COMPARISONS):
         lines += [
             "",
@@ -196,7 +216,7 @@ def csv_text(recipe: Recipe, rows: list[dict[str, Any]]) -> str:
     cols = _columns(recipe, rows)
     fields = ["arm"]
     for c in cols:
-        fields += [c, f"{c}_std"] if c in METRICS else [c]
+        fields += [c, f"{c}_std"] if c in SPREAD else [c]
         if c in COMPARISONS:
             fields += [f"{c}_t", f"{c}_df", f"{c}_p"]
         if c == "epochs":
