@@ -159,6 +159,27 @@ def test_every_arm_is_compared_with_its_neighbour_and_with_the_first(tmp_path):
     assert "vs_first_p" in text.splitlines()[0]
 
 
+def test_an_arm_without_results_is_passed_over_by_its_neighbour_test(tmp_path):
+    """B has no seeds yet: C is tested against A, the nearest row above with results, and the cell names A."""
+    arms = tmp_path / "arms"
+    seeds = {"A": (0.50, 0.60), "C": (0.70, 0.80)}
+    for name, values in seeds.items():
+        for seed, m50 in enumerate(values):
+            _write(arms / name / f"seed{seed}" / "eval.json", _metrics(m50))
+    spec = micro_recipe(tmp_path, [{"name": n} for n in "ABC"], seeds=[0, 1])
+    recipe = parse_recipe(spec, where="r.yaml")
+    rows = collect(recipe, tmp_path)
+    c = rows[2]
+    assert c["vs_prev_arm"] == "A" and c["vs_prev_adjacent"] is False
+    assert c["vs_prev_p"] == pytest.approx(welch(seeds["C"], seeds["A"]).p)
+    assert "vs_prev" not in rows[1]
+    md_row = next(line for line in markdown(recipe, rows).splitlines() if line.startswith("| C |"))
+    assert "(vs A, p " in md_row
+    table = list(csv.DictReader(io.StringIO(csv_text(recipe, rows))))
+    assert table[2]["vs_prev_arm"] == "A"
+    assert [line.split(":")[0] for line in significance_lines(rows)] == ["C vs A"]  # said once
+
+
 def test_markdown_and_csv(folder):
     recipe = parse_recipe(micro_recipe(folder, ARMS, seeds=[0, 1]), where="r.yaml")
     paths = write_table(recipe, folder)

@@ -95,8 +95,12 @@ def collect(recipe: Recipe, results: Path) -> list[dict[str, Any]]:
         row["profile"] = prof
         row["paper"] = dict(arm.paper)
         rows.append(row)
-    for above, row in zip(rows, rows[1:]):  # each arm against its neighbour above, and against the first arm
+    # Each arm against its neighbour above, and against the first arm. Rows without two results (an arm
+    # pending or failed) are passed over: the neighbour is the nearest row above that can be tested.
+    for i, row in enumerate(rows[1:], start=1):
+        above = next((r for r in reversed(rows[:i]) if len(r["per_seed"]) >= 2), rows[i - 1])
         _compare(row, above, "vs_prev")
+        row["vs_prev_adjacent"] = above is rows[i - 1]
         _compare(row, rows[0], "vs_first")
     return rows
 
@@ -146,7 +150,8 @@ def _cell(row: dict[str, Any], key: str) -> str:
         return text + (f" ± {std * scale:.{digits}f}" if std is not None else "")
     if key in COMPARISONS:
         star = "*" if row[f"{key}_p"] < 0.05 else ""
-        return f"{100 * v:+.1f}{star} (p {row[f'{key}_p']:.3f})"
+        against = f"vs {row['vs_prev_arm']}, " if key == "vs_prev" and not row.get("vs_prev_adjacent", True) else ""
+        return f"{100 * v:+.1f}{star} ({against}p {row[f'{key}_p']:.3f})"
     if key == "epochs":
         return f"{v:.1f}" + (f" ({row['plateau']} plateau)" if row.get("plateau") else "")
     if key == "params":
@@ -205,7 +210,8 @@ def markdown(recipe: Recipe, rows: list[dict[str, Any]], note: str = "") -> str:
     if any(c in cols and any(c in r for r in rows) for c in COMPARISONS):
         lines += [
             "",
-            "Δ: the row's mean mAP50 minus the row above's (or the first row's), in points; p: Welch's two-sided "
+            "Δ: the row's mean mAP50 minus the row above's (or the first row's), in points; where rows without "
+            "results lie between, the nearest row above with results, named in the cell; p: Welch's two-sided "
             "t-test over the seeds (unequal variances, Welch-Satterthwaite degrees of freedom); * marks p < 0.05.",
         ]
     return "\n".join(lines) + "\n"
@@ -218,7 +224,7 @@ def csv_text(recipe: Recipe, rows: list[dict[str, Any]]) -> str:
     for c in cols:
         fields += [c, f"{c}_std"] if c in SPREAD else [c]
         if c in COMPARISONS:
-            fields += [f"{c}_t", f"{c}_df", f"{c}_p"]
+            fields += [f"{c}_t", f"{c}_df", f"{c}_p", f"{c}_arm"]
         if c == "epochs":
             fields += ["plateau"]
     papers = paper_keys(rows)
