@@ -14,10 +14,15 @@ Timing: one warm-up call per configuration, then ``--rounds`` rounds in which ev
 runs once, in the same order (interleaved: a change in machine load hits all of them alike), each
 call after a 50 ms pause (onnxruntime's worker threads do not spin, so none is timed while another's
 threads still run); the figure is the median over rounds. Ratios are to onnxruntime fp32 of the same
-model, size and threads. The CPU's model name and its reduced-precision flags (avx2, avx512f,
-avx512_bf16, avx512_vnni, amx) are printed first, and what OpenVINO actually computed at: on a CPU
-without native bf16 it runs fp32 whatever the hint says. ``--quick``: yolov8n at 64 px, one thread,
-two rounds (a smoke test).
+model, size and threads, paired by round (the median over rounds of the configuration's time over
+the reference's in the same round, which the two run moments apart), with the interquartile range of
+those per-round ratios in brackets: how far the run's noise moves the ratio. The CPU's model name and
+its reduced-precision flags (avx2, avx512f, avx512_bf16, avx512_vnni, amx) are printed first, and
+what OpenVINO actually computed at: on a CPU without native bf16 it runs fp32 whatever the hint says.
+``--versus MODEL`` adds a second table: every other model's time over MODEL's (one of ``--models``) in
+the same engine, precision, size and threads, paired by round the same way (how V4 compares with
+yolov8n-p2, the same P2 layout without the research blocks). ``--quick``: yolov8n at 64 px, one
+thread, two rounds (a smoke test).
 """
 
 from __future__ import annotations
@@ -112,24 +117,55 @@ def time_interleaved(runs: dict, rounds: int) -> dict:
     return times
 
 
+def paired_ratio(times: list[float], reference: list[float]) -> tuple[float, float, float]:
+    """(median, first quartile, third quartile) of the per-round ratios ``times[i] / reference[i]``."""
+    ratios = [t / r for t, r in zip(times, reference)]
+    if len(ratios) < 2:
+        return ratios[0], ratios[0], ratios[0]
+    q1, q2, q3 = statistics.quantiles(ratios, n=4, method="inclusive")
+    return q2, q1, q3
+
+
 def table(times: dict, computed: dict) -> tuple[list[str], dict]:
-    """Markdown rows (median ms and the ratio to onnxruntime fp32) and the figures as plain data."""
+    """Markdown rows (median ms, and the paired ratio to onnxruntime fp32 with its interquartile range)
+    and the figures as plain data."""
     med = {k: statistics.median(v) for k, v in times.items()}
     pairs = list(dict.fromkeys(k[3:] for k in med))
     head = "| model | px | threads | " + " | ".join(f"{b} {p}" for b, p in pairs) + " |"
     rows = [head, "|" + "---|" * (3 + len(pairs))]
     data = []
     for name, imgsz, t in dict.fromkeys(k[:3] for k in med):
-        ref = med[(name, imgsz, t, *REFERENCE)]
+        ref = times[(name, imgsz, t, *REFERENCE)]
         cells = []
         for pair in pairs:
             key = (name, imgsz, t, *pair)
             note = f" (ran {computed[key]})" if computed[key] != pair[1] else ""
-            cells.append(f"{med[key]:.1f} ms, {med[key] / ref:.2f}×{note}")
+            ratio, q1, q3 = paired_ratio(times[key], ref)
+            spread = "" if pair == REFERENCE else f" [{q1:.2f}-{q3:.2f}]"
+            cells.append(f"{med[key]:.1f} ms, {ratio:.2f}×{spread}{note}")
             data.append({"model": name, "imgsz": imgsz, "threads": t, "backend": pair[0], "precision": pair[1]})
-            data[-1].update(computed=computed[key], median_ms=med[key], ratio=med[key] / ref, min_ms=min(times[key]))
+            data[-1].update(computed=computed[key], median_ms=med[key], ratio=ratio, ratio_iqr=[q1, q3])
+            data[-1].update(min_ms=min(times[key]))
         rows.append(f"| {Path(name).stem} | {imgsz} | {t} | " + " | ".join(cells) + " |")
     return rows, {"rows": data}
+
+
+def versus_table(times: dict, baseline: str) -> tuple[list[str], list[dict]]:
+    """Every other model's paired ratio [interquartile range] to ``baseline`` in the same configuration."""
+    pairs = list(dict.fromkeys(k[3:] for k in times))
+    head = f"| model / {Path(baseline).stem} | px | threads | " + " | ".join(f"{b} {p}" for b, p in pairs) + " |"
+    rows, data = [head, "|" + "---|" * (3 + len(pairs))], []
+    for name, imgsz, t in dict.fromkeys(k[:3] for k in times):
+        if name == baseline:
+            continue
+        cells = []
+        for pair in pairs:
+            ratio, q1, q3 = paired_ratio(times[(name, imgsz, t, *pair)], times[(baseline, imgsz, t, *pair)])
+            cells.append(f"{ratio:.2f}× [{q1:.2f}-{q3:.2f}]")
+            data.append({"model": name, "versus": baseline, "imgsz": imgsz, "threads": t, "backend": pair[0]})
+            data[-1].update(precision=pair[1], ratio=ratio, ratio_iqr=[q1, q3])
+        rows.append(f"| {Path(name).stem} | {imgsz} | {t} | " + " | ".join(cells) + " |")
+    return rows, data
 
 
 def header(args, rounds: int) -> str:
@@ -145,7 +181,7 @@ def header(args, rounds: int) -> str:
         f"# CPU: {cpu_info().describe()}\n"
         f"# {platform.machine()}, {os.cpu_count()} CPUs, load average {load} at the start; onnxruntime "
         f"{onnxruntime.__version__}, OpenVINO {ov}, torch {torch.__version__}; batch 1, {rounds} interleaved "
-        f"rounds, median ms and the ratio to onnxruntime fp32"
+        f"rounds, median ms and the ratio to onnxruntime fp32 paired by round [its interquartile range]"
     )
 
 
@@ -161,8 +197,11 @@ def parse(argv=None) -> argparse.Namespace:
     ap.add_argument("--rounds", type=int, default=15)
     ap.add_argument("--json", default=None, help="also write every figure to this JSON file")
     ap.add_argument("--out-dir", default=None, help="keep the exported files here (default: a temporary folder)")
+    ap.add_argument("--versus", default=None, help="also each model's time over this model's (one of --models)")
     ap.add_argument("--quick", action="store_true", help="smoke test: yolov8n, 64 px, one thread, two rounds")
     args = ap.parse_args(argv)
+    if args.versus is not None and args.versus not in args.models:
+        ap.error(f"--versus {args.versus} is not one of --models")
     if args.all:
         args.models = list(zoo_files())
     if args.quick:
@@ -179,8 +218,12 @@ def main(argv=None) -> int:
         out.mkdir(parents=True, exist_ok=True)
         pairs = variants(args.precisions, args.calib is not None)
         runs, computed = build_runs(args.models, args.imgsz, args.threads, pairs, out, args.calib, args.calib_images)
-        rows, data = table(time_interleaved(runs, args.rounds), computed)
+        times = time_interleaved(runs, args.rounds)
+        rows, data = table(times, computed)
     print("\n".join(rows))
+    if args.versus:
+        versus, data["versus"] = versus_table(times, args.versus)
+        print("\n" + "\n".join(versus))
     if args.json:
         Path(args.json).write_text(json.dumps({"cpu": cpu_info().describe(), **data}, indent=1))
     return 0
