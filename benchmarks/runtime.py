@@ -200,12 +200,12 @@ def parse(argv=None) -> argparse.Namespace:
     ap.add_argument("--versus", default=None, help="also each model's time over this model's (one of --models)")
     ap.add_argument("--quick", action="store_true", help="smoke test: yolov8n, 64 px, one thread, two rounds")
     args = ap.parse_args(argv)
-    if args.versus is not None and args.versus not in args.models:
-        ap.error(f"--versus {args.versus} is not one of --models")
     if args.all:
         args.models = list(zoo_files())
     if args.quick:
         args.models, args.imgsz, args.threads, args.rounds = ["yolov8n.yaml"], [64], [1], 2
+    if args.versus is not None and args.versus not in args.models:  # after --all and --quick set them
+        ap.error(f"--versus {args.versus} is not one of the models run ({', '.join(args.models)})")
     return args
 
 

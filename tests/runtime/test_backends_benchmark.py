@@ -5,6 +5,8 @@ import json
 import statistics
 from pathlib import Path
 
+import pytest
+
 from uadlib.runtime.backends import openvino_installed
 
 SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "runtime.py"
@@ -52,3 +54,13 @@ def test_versus_pairs_each_model_with_the_baseline_in_the_same_configuration():
     rows, data = module.versus_table(times, "a.yaml")
     assert rows[2] == "| b | 64 | 1 | 1.20× [1.20-1.20] | 2.00× [2.00-2.00] |" and len(rows) == 3
     assert [d["ratio"] for d in data] == [1.2, 2.0]
+
+
+def test_versus_must_name_a_model_that_runs(capsys):
+    spec = importlib.util.spec_from_file_location("runtime_benchmark", SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    with pytest.raises(SystemExit) as exit_info:  # --quick runs yolov8n only: checked after it sets the models
+        module.parse(["--quick", "--versus", "yolov8n-p2.yaml"])
+    assert exit_info.value.code == 2
+    assert "--versus yolov8n-p2.yaml is not one of the models run (yolov8n.yaml)" in capsys.readouterr().err

@@ -63,8 +63,8 @@ def collect(recipe: Recipe, results: Path) -> list[dict[str, Any]]:
             ):
                 continue
             evals.append(e)
-            loss = final_train_loss(results_rows(run), loss_window(recipe))
-            losses += [] if loss is None else [loss]
+            if (loss := final_train_loss(results_rows(run), loss_window(recipe))) is not None:
+                losses.append(loss)
         status = _state(folder)
         state = status.get("state", "pending")
         if state == "done" and len(evals) < len(recipe.seeds):
